@@ -1,0 +1,33 @@
+# The two set-up commands: `make run` (the main job) and `make test` (the tests). Both create
+# .venv/ when it is missing, install the project into it, and make sure the system GL libraries
+# the GL cross-check needs are there.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+
+.PHONY: run test bench lint system-deps clean
+
+run: $(STAMP) system-deps
+	$(PY) -m vpasm.mainjob
+
+test: $(STAMP) system-deps
+	$(PY) -m pytest -q
+
+bench: $(STAMP) system-deps
+	$(PY) -m pytest -q --benchmark-only --benchmark-enable tests/bench
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
+system-deps:
+	@sh .ci/system-deps.sh
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	@touch $(STAMP)
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .benchmarks .hypothesis

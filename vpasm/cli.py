@@ -1,0 +1,228 @@
+"""The ``vpasm`` command line: check, fmt, info (and run, trace, crosscheck as they land)."""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from . import analysis, check, parse
+from .errors import ProgramError, VPError
+from .printer import format_program
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(VPError):
+    """A problem with the command line itself (exit status 2)."""
+
+
+def _read(path: str) -> str:
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    # Programs are ASCII (§2.14.1.7), but comments may hold anything: read UTF-8 where the file
+    # is UTF-8 (columns then count characters), else latin-1 (one character per byte).
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+def write_atomic(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename, so a
+    reader never sees half a file and a failure leaves the old file as it was."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+# ------------------------------------------------------------------------------ commands
+
+def cmd_check(args: argparse.Namespace, out: Console) -> int:
+    reports = []
+    status = EXIT_OK
+    for path in args.files:
+        source = _read(path)
+        diagnostics = check(source, path)
+        if diagnostics:
+            status = EXIT_FAIL
+        reports.append({"file": path, "valid": not diagnostics,
+                        "error_position": diagnostics[0].offset if diagnostics else -1,
+                        "diagnostics": [d.as_dict() for d in diagnostics]})
+        if not args.json:
+            for d in diagnostics:
+                print(d.render(source, path))
+            if not diagnostics and not args.quiet:
+                print(f"{path}: ok")
+    if args.json:
+        print(json.dumps(reports, indent=2))
+    return status
+
+
+def cmd_fmt(args: argparse.Namespace, out: Console) -> int:
+    source = _read(args.file)
+    try:
+        program = parse(source, args.file)
+    except ProgramError as exc:
+        print(exc.render(), file=sys.stderr)
+        return EXIT_FAIL
+    text = format_program(program, comments=not args.strip_comments)
+    if args.check:
+        if text == source:
+            return EXIT_OK
+        sys.stderr.writelines(difflib.unified_diff(
+            source.splitlines(keepends=True), text.splitlines(keepends=True),
+            args.file, f"{args.file} (canonical)"))
+        return EXIT_FAIL
+    if args.in_place:
+        if text != source:
+            write_atomic(args.file, text.encode("utf-8"))
+        return EXIT_OK
+    sys.stdout.write(text)
+    return EXIT_OK
+
+
+def cmd_info(args: argparse.Namespace, out: Console) -> int:
+    source = _read(args.file)
+    try:
+        program = parse(source, args.file)
+    except ProgramError as exc:
+        print(exc.render(), file=sys.stderr)
+        return EXIT_FAIL
+    u = analysis.usage(program)
+    wanted = None
+    if args.outputs:
+        wanted = _output_indices(args.outputs)
+    masks = analysis.live_masks(program, wanted)
+    dead = [n for n, m in enumerate(masks) if not m]
+    partial = [(n, ins.dst.mask, m) for n, (ins, m) in enumerate(
+        zip(program.instructions, masks, strict=True)) if m and m != ins.dst.mask]
+    counts: dict[str, int] = {}
+    for ins in program.instructions:
+        counts[ins.opcode] = counts.get(ins.opcode, 0) + 1
+    info = {
+        "file": args.file,
+        "version": program.version.value,
+        "options": list(program.options),
+        "instructions": len(program.instructions),
+        "opcodes": counts,
+        "temporaries_read": [f"R{i}" for i in u.temps_read],
+        "temporaries_written": [f"R{i}" for i in u.temps_written],
+        "attributes_read": [f"v[{i}]" for i in u.attributes],
+        "constants_read": [f"c[{i}]" for i in u.params],
+        "relative_addressing": u.relative,
+        "constants_written": [f"c[{i}]" for i in u.params_written],
+        "outputs_written": {k: v for k, v in u.outputs.items()},
+        "dead_instructions": [_ins_ref(program, n) for n in dead],
+        "dead_components": [f"{_ins_ref(program, n)}: .{mask} written, only .{live} used"
+                            for n, mask, live in partial],
+        "reads_before_write": [f"{_ins_ref(program, n)}: R{r}.{c} read before written (0.0)"
+                               for n, r, c in analysis.reads_before_write(program)],
+    }
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return EXIT_OK
+    table = Table(title=f"{args.file}", show_header=False, box=None)
+    table.add_column("what", style="bold")
+    table.add_column("value")
+    for key, value in info.items():
+        if key == "file":
+            continue
+        if isinstance(value, dict):
+            value = ", ".join(f"{k}: {v}" for k, v in value.items()) or "-"
+        elif isinstance(value, list):
+            value = "\n".join(value) if key.startswith(("dead", "reads")) else (
+                ", ".join(value) or "-")
+            value = value or "-"
+        table.add_row(key.replace("_", " "), str(value))
+    out.print(table)
+    return EXIT_OK
+
+
+def _ins_ref(program: object, n: int) -> str:
+    ins = program.instructions[n]  # type: ignore[attr-defined]
+    return f"line {ins.span.line} ({ins.opcode})"
+
+
+def _output_indices(names: Sequence[str]) -> list[int]:
+    from .isa import OUTPUT_INDEX
+
+    out = []
+    for name in names:
+        for part in name.split(","):
+            key = part.strip().removeprefix("o[").removesuffix("]").upper()
+            if key not in OUTPUT_INDEX:
+                raise UsageError(f"unknown output {part!r}; outputs are "
+                                 + ", ".join(OUTPUT_INDEX))
+            out.append(OUTPUT_INDEX[key])
+    return out
+
+
+# ------------------------------------------------------------------------------ entry point
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="vpasm", description="Assemble, check and run "
+                                "NV_vertex_program vertex programs.")
+    sub = p.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("check", help="check programs against every load-time rule")
+    c.add_argument("files", nargs="+", metavar="FILE")
+    c.add_argument("--json", action="store_true", help="print the diagnostics as JSON")
+    c.add_argument("-q", "--quiet", action="store_true", help="say nothing for valid files")
+    c.set_defaults(func=cmd_check)
+    f = sub.add_parser("fmt", help="print a program in canonical form")
+    f.add_argument("file", metavar="FILE")
+    g = f.add_mutually_exclusive_group()
+    g.add_argument("--check", action="store_true",
+                   help="change nothing; exit 1 (with a diff) if FILE is not canonical")
+    g.add_argument("-i", "--in-place", action="store_true", help="rewrite FILE in place")
+    f.add_argument("--strip-comments", action="store_true", help="drop comments")
+    f.set_defaults(func=cmd_fmt)
+    i = sub.add_parser("info", help="registers, constants, outputs and dead code of a program")
+    i.add_argument("file", metavar="FILE")
+    i.add_argument("--outputs", action="append", metavar="NAMES",
+                   help="judge dead code for these outputs only (e.g. HPOS,COL0)")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=cmd_info)
+    for extra in _EXTRA_COMMANDS:
+        extra(sub)
+    return p
+
+
+# Later modules (the simulator, the GL cross-check) register their sub-commands here.
+_EXTRA_COMMANDS: list = []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    out = Console(highlight=False, soft_wrap=True)
+    try:
+        return int(args.func(args, out))
+    except UsageError as exc:
+        print(f"vpasm: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except VPError as exc:
+        print(f"vpasm: error: {exc}", file=sys.stderr)
+        return EXIT_FAIL
+    except BrokenPipeError:
+        return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

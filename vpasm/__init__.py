@@ -56,3 +56,9 @@ def format(program: Program | str, comments: bool = True) -> str:  # noqa: A001 
     if isinstance(program, str):
         program = parse(program)
     return format_program(program, comments)
+
+
+from .runtime import run, run_state_program  # noqa: E402 - after the assembler API
+from .transforms import look_at, ortho, perspective, track_matrix  # noqa: E402
+
+__all__ += ["look_at", "ortho", "perspective", "run", "run_state_program", "track_matrix"]

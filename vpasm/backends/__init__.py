@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -22,10 +23,12 @@ from ..ir import Program
 class RunInputs:
     """Normalised inputs of one run.
 
-    ``attributes`` holds every attribute register the program reads, each as an (n, 4) array
-    or a (1, 4) array (a current value shared by all vertices), float32 (float64 for ``exact``),
-    already conditioned by the numerics policy's ``condition``. ``constants`` is (96, 4) of the
-    same dtype. ``outputs`` are the output register indices to return, in order.
+    ``attributes`` holds every attribute register the program reads, as the caller gave it:
+    an (n, k) array or a (1, k) array (a current value shared by all vertices), 1 <= k <= 4, of
+    any float dtype, neither copied nor converted (so a run costs no memory beyond its chunk
+    buffers); `full_attribute` fills the missing components the way VertexAttrib{k}NV does and
+    applies the policy's ``condition``. ``constants`` is (96, 4), already conditioned, of the
+    policy dtype. ``outputs`` are the output register indices to return, in order.
     """
 
     program: Program
@@ -35,6 +38,34 @@ class RunInputs:
     outputs: tuple[int, ...]
     numerics: str
     options: dict[str, object] = field(default_factory=dict)
+
+
+def full_attribute(values: np.ndarray, policy: Any) -> np.ndarray:
+    """(rows, k) raw attribute data -> (rows, 4) of the policy dtype: y, z default to 0 and w to
+    1 (§2.14.1.1, VertexAttrib{1,2,3}NV), then the policy's ``condition`` (spec: flush
+    denormals)."""
+    rows, k = values.shape
+    out = np.zeros((rows, 4), dtype=policy.dtype)
+    out[:, 3] = 1.0
+    out[:, :k] = values
+    return np.asarray(policy.condition(out)).reshape(rows, 4)
+
+
+def default_component(comp: int) -> float:
+    """The value of a component an (n, k) attribute does not give (§2.14.1.1)."""
+    return 1.0 if comp == 3 else 0.0
+
+
+def canonical_nans(results: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
+    """Make every NaN in the outputs the canonical +NaN, in place.
+
+    Under ``spec`` and ``exact`` every NaN already is; under ``fast`` the sign of a NaN is
+    whatever NumPy's kernels produce, and that differs between their vector and scalar loops,
+    i.e. with the chunking. A NaN's sign never changes a non-NaN result (comparisons, MIN/MAX,
+    ARL treat every NaN alike), so canonicalising the outputs makes every run reproducible."""
+    for out in results.values():
+        np.copyto(out, np.nan, where=np.isnan(out))
+    return results
 
 
 Executor = Callable[[RunInputs], dict[int, np.ndarray]]

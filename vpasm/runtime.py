@@ -1,0 +1,188 @@
+"""The front end of every run: turns what a user gives (names or numbers for attributes, a dict
+or an array of constants, output names, source text or a Program) into `RunInputs`, picks the
+executor, and hands back ``{output name: (n, 4) array}``."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from . import numerics as nm
+from .analysis import usage
+from .backends import BACKEND_NAMES, RunInputs, get_executor
+from .errors import InputError
+from .ir import Program, RegFile
+from .isa import ATTRIB_NAMES, NUM_ATTRIBS, NUM_PARAMS, OUTPUT_INDEX, OUTPUT_NAMES
+
+ProgramLike = Program | str | bytes
+DEFAULT_ATTRIBUTE = (0.0, 0.0, 0.0, 1.0)
+
+
+def as_program(program: ProgramLike) -> Program:
+    if isinstance(program, Program):
+        return program
+    from . import parse
+
+    return parse(program)
+
+
+def attribute_index(key: int | str) -> int:
+    """``2``, ``"2"``, ``"NRML"``, ``"v[NRML]"`` and ``"v[2]"`` all name attribute 2."""
+    if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+        index = int(key)
+    elif isinstance(key, str):
+        name = key.strip()
+        if name.startswith("v[") and name.endswith("]"):
+            name = name[2:-1].strip()
+        if name.isdigit():
+            index = int(name)
+        elif name.upper() in ATTRIB_NAMES:
+            index = ATTRIB_NAMES[name.upper()]
+        else:
+            raise InputError(f"unknown vertex attribute {key!r}; use 0-15 or "
+                             + ", ".join(ATTRIB_NAMES))
+    else:
+        raise InputError(f"attribute key {key!r} must be a number or a name like 'NRML'")
+    if not 0 <= index < NUM_ATTRIBS:
+        raise InputError(f"vertex attribute {key!r} does not exist; attributes are 0-15")
+    return index
+
+
+def output_index(key: int | str) -> int:
+    if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+        if 0 <= int(key) < len(OUTPUT_NAMES):
+            return int(key)
+    elif isinstance(key, str):
+        name = key.strip()
+        if name.startswith("o[") and name.endswith("]"):
+            name = name[2:-1].strip()
+        if name.upper() in OUTPUT_INDEX:
+            return OUTPUT_INDEX[name.upper()]
+    raise InputError(f"unknown output register {key!r}; outputs are " + ", ".join(OUTPUT_NAMES))
+
+
+def fill_attribute(values: Any, key: object) -> np.ndarray:
+    """Check (n, k) per-vertex data or a 1-D current value of k <= 4 components; returned as
+    (rows, k) without copying float arrays. Missing components are filled later, the way
+    VertexAttrib{k}NV fills a register (§2.14.1.1: y, z are 0 and w is 1)."""
+    a = np.asarray(values)
+    if a.dtype.kind not in "fiu" or a.dtype == np.float16:
+        a = np.asarray(values, dtype=np.float64)
+    elif a.dtype.kind in "iu":
+        a = a.astype(np.float64)
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or not 1 <= a.shape[1] <= 4:
+        raise InputError(f"attribute {key}: expected an (n, k) array with k = 1..4 or a single "
+                         f"vector of 1..4 values, got shape {np.shape(values)}")
+    return a
+
+
+def constants_array(constants: Any) -> np.ndarray:
+    """A (96, 4) float64 table from None, a (96, 4) array, or {index: (x, y, z, w)}."""
+    table = np.zeros((NUM_PARAMS, 4))  # §2.14.1.2: program parameters start at (0,0,0,0)
+    if constants is None:
+        return table
+    if isinstance(constants, Mapping):
+        for key, value in constants.items():
+            index = _param_index(key)
+            v = np.asarray(value, dtype=np.float64).reshape(-1)
+            if not 1 <= v.size <= 4:
+                raise InputError(f"c[{index}]: expected 1 to 4 values, got {v.size}")
+            table[index, : v.size] = v
+        return table
+    a = np.asarray(constants, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != 4 or not 1 <= a.shape[0] <= NUM_PARAMS:
+        raise InputError(f"constants: expected a (96, 4) array (or fewer rows), got shape "
+                         f"{a.shape}")
+    table[: a.shape[0]] = a
+    return table
+
+
+def _param_index(key: object) -> int:
+    text = str(key).strip()
+    if text.startswith("c[") and text.endswith("]"):
+        text = text[2:-1]
+    if not text.isdigit() or not 0 <= int(text) < NUM_PARAMS:
+        raise InputError(f"constant {key!r}: program parameters are c[0] to c[95]")
+    return int(text)
+
+
+def prepare(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
+            constants: Any = None, outputs: Iterable[int | str] | None = None,
+            numerics: str = "spec", n: int | None = None,
+            options: dict[str, object] | None = None) -> RunInputs:
+    """Check and normalise the inputs of a run (see `run`)."""
+    prog = as_program(program)
+    if prog.is_state_program:
+        raise InputError("this is a vertex state program (!!VSP1.0): run it with "
+                         "run_state_program()")
+    policy = nm.get(numerics)
+    given: dict[int, np.ndarray] = {}
+    per_vertex: dict[int, int] = {}  # attribute -> vertex count, for (n, k) arrays
+    for key, value in (attributes or {}).items():
+        index = attribute_index(key)
+        if index in given:
+            raise InputError(f"attribute {key!r} given twice (v[{index}])")
+        given[index] = fill_attribute(value, f"v[{index}]")
+        if np.ndim(value) == 2:
+            per_vertex[index] = given[index].shape[0]
+    if n is None:
+        if len(set(per_vertex.values())) > 1:
+            detail = ", ".join(f"v[{k}]: {s}" for k, s in sorted(per_vertex.items()))
+            raise InputError(f"attributes have different vertex counts ({detail})")
+        n = next(iter(per_vertex.values()), 1)
+    for k, count in per_vertex.items():
+        if count != n:
+            raise InputError(f"attribute v[{k}] has {count} vertices, expected {n}")
+    if n < 0:
+        raise InputError(f"vertex count {n} is negative")
+    used = usage(prog).attributes
+    attrs = {k: given.get(k, np.asarray([DEFAULT_ATTRIBUTE])) for k in used}
+    wanted = tuple(dict.fromkeys(output_index(o) for o in outputs)) if outputs is not None \
+        else tuple(sorted({i.dst.index for i in prog.instructions
+                           if i.dst.file is RegFile.OUTPUT}))
+    table = policy.condition(constants_array(constants))
+    return RunInputs(prog, int(n), attrs, np.ascontiguousarray(table), wanted, policy.name,
+                     dict(options or {}))
+
+
+def run(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
+        constants: Any = None, outputs: Iterable[int | str] | None = None,
+        numerics: str = "spec", backend: str = "simd", n: int | None = None,
+        **options: object) -> dict[str, np.ndarray]:
+    """Run a vertex program over every vertex.
+
+    ``attributes`` maps a register (2, "NRML", "v[2]") to (n, k) per-vertex data or a single
+    current value; registers the program reads but nobody gives hold (0, 0, 0, 1).
+    ``constants`` is {index: (x, y, z, w)} or a (96, 4) array. ``outputs`` names the output
+    registers wanted (default: every one the program writes); only the instructions and
+    components they depend on are computed. Returns {"HPOS": (n, 4) array, ...}.
+    """
+    if backend not in BACKEND_NAMES:
+        raise InputError(f"unknown backend {backend!r}; choose one of "
+                         + ", ".join(BACKEND_NAMES))
+    inputs = prepare(program, attributes, constants, outputs, numerics, n, options)
+    result = get_executor(backend)(inputs)
+    return {OUTPUT_NAMES[k]: v for k, v in result.items()}
+
+
+def run_state_program(program: ProgramLike, constants: Any = None,
+                      v0: Sequence[float] = DEFAULT_ATTRIBUTE, numerics: str = "spec"
+                      ) -> np.ndarray:
+    """§2.14.4 ExecuteProgramNV: run a vertex state program once, v[0] = ``v0``; returns the
+    new (96, 4) program parameters (the input is not modified)."""
+    from .backends.reference import execute_state_program
+
+    prog = as_program(program)
+    if not prog.is_state_program:
+        raise InputError("run_state_program() runs vertex state programs (!!VSP1.0); this is "
+                         f"a {prog.version.value} program")
+    policy = nm.get(numerics)
+    v = fill_attribute(v0, "v[0]")
+    if v.shape[0] != 1 or np.ndim(v0) != 1:
+        raise InputError("v0 is one vector of 1 to 4 values")
+    return execute_state_program(prog, policy.condition(constants_array(constants)), v,
+                                 numerics)

@@ -136,7 +136,7 @@ def test_state_program() -> None:
     assert consts[32].tolist() == [3.0, 0.0, 4.0, 9.0]  # the caller's table is untouched
     with pytest.raises(InputError, match="vertex state program"):
         vpasm.run(prog)
-    with pytest.raises(InputError, match="VSP1.0"):
+    with pytest.raises(InputError, match=r"VSP1\.0"):
         vpasm.run_state_program(LECTURE)
 
 
@@ -146,7 +146,7 @@ def test_state_program() -> None:
      "different vertex counts"),
     ({"attributes": {"FOO": np.zeros((4, 3))}}, "unknown vertex attribute"),
     ({"attributes": {17: np.zeros((4, 3))}}, "does not exist"),
-    ({"constants": {96: (1, 2, 3, 4)}}, "c\\[0\\] to c\\[95\\]"),
+    ({"constants": {96: (1, 2, 3, 4)}}, r"c\[0\] to c\[95\]"),
     ({"constants": np.zeros((97, 4))}, "96, 4"),
     ({"outputs": ["HPOS", "TEX9"]}, "unknown output"),
     ({"numerics": "sloppy"}, "unknown numerics"),
@@ -168,8 +168,9 @@ def test_lecture_program_extremes_do_not_crash() -> None:
 
 @given(floats32(), floats32())
 def test_float_inputs_roundtrip_as_given(x: float, y: float) -> None:
-    """MOV is exact under every policy but spec's denormal flush."""
+    """MOV is exact under fast (outputs' NaNs become the canonical +NaN)."""
     src = "!!VP1.0 MOV o[HPOS], v[0]; END"
     data = np.array([[x, y, 0, 1]], dtype=np.float32)
     out = vpasm.run(src, {0: data}, numerics="fast", backend="simd")["HPOS"]
-    assert np.array_equal(bits(out), bits(data))
+    expected = np.where(np.isnan(data), np.float32(np.nan), data)
+    assert np.array_equal(bits(out), bits(expected))

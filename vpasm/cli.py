@@ -204,19 +204,28 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-# Later modules (the simulator, the GL cross-check) register their sub-commands here.
-_EXTRA_COMMANDS: list = []
+def _run_commands(sub: argparse._SubParsersAction) -> None:
+    from .cli_run import add_commands
+
+    add_commands(sub)
+
+
+# Sub-commands that live in their own modules.
+_EXTRA_COMMANDS: list = [_run_commands]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    out = Console(highlight=False, soft_wrap=True)
+    out = Console(highlight=False, width=None if sys.stdout.isatty() else 160)
     try:
         return int(args.func(args, out))
     except UsageError as exc:
         print(f"vpasm: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except ProgramError as exc:
+        print(exc.render(), file=sys.stderr)
+        return EXIT_FAIL
     except VPError as exc:
         print(f"vpasm: error: {exc}", file=sys.stderr)
         return EXIT_FAIL

@@ -1,29 +1,80 @@
-"""The project's main job (``make run``): check and pretty-print every program in programs/."""
+"""The project's main job (``make run``): check every program in programs/, then run the
+lecture's lighting program over the lecture's sphere and write out/lecture_lighting.npz.
+
+The scene (documented in vpasm.lighting): the SphereShading sphere (tetrahedron subdivided
+6 times, 49152 vertices), a camera at (0, 0, 3) looking at the origin with a 45 degree
+perspective, one infinite light towards (1, 1, 1) in eye space, and the lecture applet's
+material k_a = 0.5, k_d = 0.7, k_s = 0.7, I_a = 0.5, I_l = 1, n_s = 5.
+"""
 
 from __future__ import annotations
 
+import io
 import sys
+import time
 from pathlib import Path
 
-from . import check, parse
-from .printer import format_program
+import numpy as np
+
+from . import check, parse, run
+from .cli import write_atomic
+from .lighting import LectureLighting
+from .meshes import tetra_sphere
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def main() -> int:
-    status = 0
-    for path in sorted((ROOT / "programs").glob("*.vp")):
+def check_programs() -> int:
+    bad = 0
+    paths = sorted((ROOT / "programs").glob("*.vp"))
+    for path in paths:
         source = path.read_text()
         diagnostics = check(source, path.name)
-        if diagnostics:
-            status = 1
-            for d in diagnostics:
-                print(d.render(source, path.name))
-            continue
-        print(f"==> {path.name}")
-        print(format_program(parse(source, path.name)))
-    return status
+        for d in diagnostics:
+            print(d.render(source, path.name))
+        bad += bool(diagnostics)
+    print(f"checked {len(paths)} programs in programs/: {len(paths) - bad} valid")
+    return bad
+
+
+def lecture_lighting(out_dir: Path, depth: int = 6) -> dict[str, np.ndarray]:
+    program = parse((ROOT / "programs" / "lecture_lighting.vp").read_text(),
+                    "lecture_lighting.vp")
+    sphere = tetra_sphere(depth)
+    scene = LectureLighting()
+    constants = scene.constants()
+    attrs = {"OPOS": sphere.positions, "NRML": sphere.normals}
+    results: dict[str, np.ndarray] = {}
+    for numerics in ("spec", "fast", "exact"):
+        t = time.perf_counter()
+        results[numerics] = run(program, attrs, constants, numerics=numerics)
+        ms = (time.perf_counter() - t) * 1e3
+        print(f"  {numerics:5s}: {sphere.positions.shape[0]} vertices in {ms:.1f} ms")
+    spec, exact = results["spec"], results["exact"]
+    expected = scene.expected_color(sphere.normals)
+    for name in ("HPOS", "COL0"):
+        err = np.abs(spec[name].astype(np.float64) - exact[name]).max()
+        print(f"  {name}: max |spec - exact| = {err:.3g}")
+    col_err = np.abs(exact["COL0"][:, :3] - expected).max()
+    print(f"  COL0 (exact) vs the Blinn-Phong equation in float64: max error {col_err:.3g}")
+    col = np.clip(spec["COL0"][:, :3], 0, 1)
+    print(f"  lit colour (clamped to [0, 1]): min {col.min():.3f}, mean {col.mean():.3f}, "
+          f"max {col.max():.3f}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    np.savez(buf, HPOS=spec["HPOS"], COL0=spec["COL0"], positions=sphere.positions,
+             normals=sphere.normals, constants=constants.astype(np.float32))
+    target = out_dir / "lecture_lighting.npz"
+    write_atomic(target, buf.getvalue())
+    print(f"wrote {target.relative_to(ROOT) if target.is_relative_to(ROOT) else target}")
+    return spec
+
+
+def main() -> int:
+    status = check_programs()
+    print("lecture lighting program over the SphereShading sphere:")
+    lecture_lighting(ROOT / "out")
+    return 1 if status else 0
 
 
 if __name__ == "__main__":

@@ -1,0 +1,204 @@
+"""``vpasm run`` and ``vpasm trace``: run a program from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from . import parse
+from .errors import InputError
+from .runtime import attribute_index, run
+from .trace import check_finite, trace
+
+_CONST = re.compile(r"^\s*(?:c\[\s*(\d+)\s*\]|(\d+))\s*=\s*(.+)$")
+
+
+def _numbers(text: str, what: str) -> list[float]:
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise InputError(f"{what}: {text!r} is not a comma-separated list of numbers") from None
+    if not 1 <= len(values) <= 4:
+        raise InputError(f"{what}: expected 1 to 4 numbers, got {len(values)}")
+    return values
+
+
+def load_array(path: str, what: str) -> np.ndarray:
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{what}: no such file {path!r}")
+    try:
+        data = np.load(p, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{what}: cannot read {path!r} as a .npy array ({exc})") from None
+    if isinstance(data, np.lib.npyio.NpzFile):
+        raise InputError(f"{what}: {path!r} is an .npz archive; give one .npy array")
+    if data.dtype.kind not in "fiu":
+        raise InputError(f"{what}: {path!r} holds {data.dtype} values, not numbers")
+    return data
+
+
+def parse_attributes(items: list[str] | None) -> dict[int, Any]:
+    out: dict[int, Any] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise InputError(f"--attr {item!r}: write NAME=FILE.npy or NAME=x,y,z,w")
+        index = attribute_index(name)
+        if index in out:
+            raise InputError(f"--attr {name}: given twice")
+        if value.endswith(".npy") or Path(value).is_file():
+            out[index] = load_array(value, f"--attr {name}")
+        else:
+            out[index] = np.array(_numbers(value, f"--attr {name}"))
+    return out
+
+
+def parse_constants(table: str | None, items: list[str] | None) -> np.ndarray:
+    consts = np.zeros((96, 4))
+    if table:
+        data = load_array(table, "--constants")
+        if data.ndim != 2 or data.shape[1] != 4 or not 1 <= data.shape[0] <= 96:
+            raise InputError(f"--constants: expected a (96, 4) array, got shape {data.shape}")
+        consts[: data.shape[0]] = data
+    for item in items or []:
+        m = _CONST.match(item)
+        if not m:
+            raise InputError(f"--const {item!r}: write 'c[N]=x,y,z,w'")
+        index = int(m.group(1) or m.group(2))
+        if index > 95:
+            raise InputError(f"--const {item!r}: program parameters are c[0] to c[95]")
+        values = _numbers(m.group(3), f"--const c[{index}]")
+        consts[index, : len(values)] = values
+    bad = np.argwhere(np.isnan(consts))
+    if len(bad):
+        raise InputError(f"c[{bad[0][0]}] holds NaN; give program parameters as numbers")
+    return consts
+
+
+def _program(path: str) -> Any:
+    from .cli import _read
+
+    return parse(_read(path), path)
+
+
+def cmd_run(args: argparse.Namespace, out: Console) -> int:
+    from .cli import write_atomic
+
+    program = _program(args.file)
+    attributes = parse_attributes(args.attr)
+    constants = parse_constants(args.constants, args.const)
+    outputs = [o for part in args.outputs for o in part.split(",")] if args.outputs else None
+    options: dict[str, Any] = {}
+    if args.threads:
+        options["threads"] = args.threads
+    if args.out and Path(args.out).suffix != ".npz":
+        raise InputError(f"--out {args.out!r}: the output is an .npz archive")
+    if args.out and not Path(args.out).resolve().parent.is_dir():
+        raise InputError(f"--out {args.out!r}: no such folder")
+    if args.check_finite:
+        report = check_finite(program, attributes, constants, outputs, args.numerics,
+                              args.backend, args.vertices, **options)
+        results = report.outputs
+    else:
+        results = run(program, attributes, constants, outputs, args.numerics, args.backend,
+                      args.vertices, **options)
+        report = None
+    if args.out:
+        buf = io.BytesIO()
+        np.savez(buf, **results)
+        write_atomic(args.out, buf.getvalue())
+    if args.json:
+        doc: dict[str, Any] = {name: {"shape": list(a.shape), "min": np.nanmin(a, 0).tolist(),
+                                      "max": np.nanmax(a, 0).tolist()}
+                               for name, a in results.items() if a.size}
+        if report is not None:
+            doc["non_finite"] = report.counts
+        print(json.dumps(doc, indent=2))
+    else:
+        n = next(iter(results.values())).shape[0] if results else 0
+        table = Table(title=f"{args.file}: {n} vertices, numerics {args.numerics}, "
+                            f"backend {args.backend}")
+        for col in ("output", "min (x y z w)", "max (x y z w)", "vertex 0"):
+            table.add_column(col)
+        def fmt(v: Any) -> str:
+            return " ".join(f"{x:.6g}" for x in v)
+
+        for name, a in results.items():
+            with np.errstate(all="ignore"):
+                lo, hi = (np.nanmin(a, 0), np.nanmax(a, 0)) if n else ([], [])
+            table.add_row(name, fmt(lo), fmt(hi), fmt(a[0]) if n else "-")
+        out.print(table)
+        if args.out:
+            out.print(f"wrote {args.out}")
+        if report is not None:
+            out.print(report.summary())
+    return 1 if report is not None and not report.ok else 0
+
+
+def cmd_trace(args: argparse.Namespace, out: Console) -> int:
+    program = _program(args.file)
+    attributes = parse_attributes(args.attr)
+    for k, v in list(attributes.items()):
+        if np.ndim(v) == 2:  # per-vertex data: pick the vertex asked for
+            if not 0 <= args.vertex < len(v):
+                raise InputError(f"--vertex {args.vertex}: v[{k}] has {len(v)} vertices")
+            attributes[k] = np.asarray(v[args.vertex])
+    constants = parse_constants(args.constants, args.const)
+    steps = trace(program, attributes, constants, args.numerics)
+    if args.json:
+        print(json.dumps([s.as_dict() for s in steps], indent=2))
+        return 0
+    table = Table(title=f"{args.file} (numerics {args.numerics})")
+    for col in ("line", "instruction", "operands (after swizzle, negation)", "result",
+                "mask", "changed"):
+        table.add_column(col, overflow="fold")
+
+    def vec(v: Any) -> str:
+        return str(v) if isinstance(v, int) else "(" + ", ".join(f"{x:.6g}" for x in v) + ")"
+
+    for s in steps:
+        changed = "\n".join(f"{k}: {vec(a)} -> {vec(b)}" for k, (a, b) in s.changed.items())
+        table.add_row(str(s.line), s.text, "\n".join(vec(o) for o in s.operands),
+                      vec(s.result), s.mask, changed or "-")
+    out.print(table)
+    return 0
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("file", metavar="FILE")
+        p.add_argument("--attr", action="append", metavar="NAME=VALUE",
+                       help="v[NAME] from FILE.npy ((n, k) array) or x,y,z,w (one value)")
+        p.add_argument("--const", action="append", metavar="c[N]=x,y,z,w")
+        p.add_argument("--constants", metavar="FILE.npy", help="a (96, 4) array")
+        p.add_argument("--numerics", choices=("spec", "fast", "exact"), default="spec")
+        p.add_argument("--json", action="store_true")
+
+    r = sub.add_parser("run", help="run a program over every vertex")
+    common(r)
+    r.add_argument("--out", metavar="FILE.npz", help="write the outputs (atomically)")
+    r.add_argument("--outputs", action="append", metavar="NAMES",
+                   help="compute only these outputs (e.g. HPOS,COL0)")
+    r.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd")
+    r.add_argument("--vertices", type=int, metavar="N",
+                   help="vertex count when every attribute is a single value")
+    r.add_argument("--threads", type=int, metavar="T")
+    r.add_argument("--check-finite", action="store_true",
+                   help="count Inf/NaN outputs and trace the first one (exit 1 if any)")
+    r.set_defaults(func=cmd_run)
+    t = sub.add_parser("trace", help="trace one vertex instruction by instruction")
+    common(t)
+    t.add_argument("--vertex", type=int, default=0, help="which vertex of .npy attributes")
+    t.set_defaults(func=cmd_trace)
+
+
+__all__ = ["add_commands"]

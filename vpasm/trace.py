@@ -1,0 +1,147 @@
+"""Tracing one vertex through a program (for teaching), and numerical health checks.
+
+`trace` runs the reference executor on a single vertex and records, for every instruction, its
+operands after swizzle and negation, its full result, the write mask, and the registers it
+changed. `check_finite` counts the vertices whose outputs hold Inf or NaN and traces the first
+such vertex back to the first instruction that produced a non-finite value.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import numerics as nm
+from .analysis import live_masks
+from .backends.reference import Machine, Step
+from .ir import RegFile
+from .isa import OUTPUT_NAMES
+from .printer import format_instruction
+from .runtime import ProgramLike, prepare, run
+
+Vector = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class TraceStep:
+    """One instruction of a traced vertex."""
+
+    index: int
+    line: int
+    text: str
+    operands: tuple[Vector, ...]
+    result: Vector | int
+    mask: str
+    changed: dict[str, tuple[Vector | int, Vector | int]]  # register -> (before, after)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"index": self.index, "line": self.line, "instruction": self.text,
+                "operands": [list(o) for o in self.operands],
+                "result": self.result if isinstance(self.result, int) else list(self.result),
+                "mask": self.mask,
+                "changed": {k: [v if isinstance(v, int) else list(v) for v in pair]
+                            for k, pair in self.changed.items()}}
+
+
+def _vec(v: Any) -> Vector:
+    return tuple(float(np.asarray(c).reshape(-1)[0]) for c in v)  # type: ignore[return-value]
+
+
+def _snapshot(m: Machine, file: RegFile, index: int) -> Vector | int:
+    if file is RegFile.ADDRESS:
+        return int(m.a0[0])
+    if file is RegFile.TEMP:
+        return _vec(m.temps[index][:, 0])
+    if file is RegFile.OUTPUT:
+        return _vec(m.outputs[index][:, 0])
+    return _vec(m.constants[index])
+
+
+def trace(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
+          constants: Any = None, numerics: str = "spec") -> list[TraceStep]:
+    """Run one vertex (each attribute a single vector) and record every instruction."""
+    inputs = prepare(program, attributes, constants, None, numerics, n=1)
+    return _trace_inputs(inputs.program, inputs.attributes, inputs.constants, numerics)
+
+
+def _trace_inputs(program: Any, attributes: dict[int, np.ndarray], constants: np.ndarray,
+                  numerics: str) -> list[TraceStep]:
+    policy = nm.get(numerics)
+    rows = {k: v[:1] for k, v in attributes.items()}
+    m = Machine(program, 1, rows, constants, policy)
+    steps: list[TraceStep] = []
+    before: dict[str, Vector | int] = {}
+
+    def record(step: Step) -> None:
+        ins = step.instruction
+        name = "A0.x" if ins.opcode == "ARL" else ins.dst.register_text()
+        after = _snapshot(m, ins.dst.file, ins.dst.index)
+        changed = {name: (before["value"], after)} if before["value"] != after else {}
+        result = int(np.asarray(step.result).reshape(-1)[0]) if ins.opcode == "ARL" \
+            else _vec(step.result)
+        steps.append(TraceStep(step.index, ins.span.line, format_instruction(ins),
+                               tuple(_vec(o) for o in step.operands), result, ins.dst.mask,
+                               changed))
+
+    with nm.quiet():
+        for k, ins in enumerate(program.instructions):
+            before["value"] = _snapshot(m, ins.dst.file, ins.dst.index)
+            record(m.step(k, ins))
+    return steps
+
+
+@dataclass(frozen=True)
+class FiniteReport:
+    """How many vertices produced Inf/NaN per output, and where the first one went wrong."""
+
+    n: int
+    counts: dict[str, int]
+    first_vertex: int | None = None
+    first_step: TraceStep | None = None
+    outputs: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return not any(self.counts.values())
+
+    def summary(self) -> str:
+        lines = [f"{name}: {count} of {self.n} vertices non-finite"
+                 for name, count in self.counts.items()]
+        if self.first_step is not None:
+            s = self.first_step
+            ops = "; ".join(", ".join(f"{x:.9g}" for x in o) for o in s.operands)
+            lines.append(f"first at vertex {self.first_vertex}: line {s.line} `{s.text}` gave "
+                         f"{s.result} from operands ({ops})")
+        return "\n".join(lines)
+
+
+def check_finite(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
+                 constants: Any = None, outputs: Iterable[int | str] | None = None,
+                 numerics: str = "spec", backend: str = "simd", n: int | None = None,
+                 **options: object) -> FiniteReport:
+    """Run, count non-finite output vertices per output, and explain the first one."""
+    inputs = prepare(program, attributes, constants, outputs, numerics, n, options)
+    result = run(inputs.program, attributes, constants, [OUTPUT_NAMES[o] for o in
+                                                         inputs.outputs],
+                 numerics, backend, n, **options)
+    bad = {name: ~np.isfinite(a).all(axis=1) for name, a in result.items()}
+    counts = {name: int(m.sum()) for name, m in bad.items()}
+    first = min((int(np.argmax(m)) for m in bad.values() if m.any()), default=None)
+    step = None
+    if first is not None:
+        rows = {k: (v[first: first + 1] if v.shape[0] > 1 else v)
+                for k, v in inputs.attributes.items()}
+        masks = live_masks(inputs.program, inputs.outputs)
+        for s in _trace_inputs(inputs.program, rows, inputs.constants, numerics):
+            live = masks[s.index]
+            if not live:
+                continue
+            values = [s.result] if isinstance(s.result, int) else [
+                s.result["xyzw".index(c)] for c in live]
+            if not np.isfinite(np.asarray(values, dtype=np.float64)).all():
+                step = s
+                break
+    return FiniteReport(inputs.n, counts, first, step, result)

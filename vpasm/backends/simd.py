@@ -344,7 +344,7 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
             if isinstance(v, Const):
                 out[:, c] = v.value
         results[o] = out
-    if n == 0 or not plan.ops and not plan.loads:
+    if n == 0 or (not plan.ops and not plan.loads):
         return canonical_nans(results)
     chunk = int(inputs.options.get("chunk", DEFAULT_CHUNK))  # type: ignore[call-overload]
     chunk = max(1, min(chunk, n))

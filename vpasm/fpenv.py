@@ -83,3 +83,38 @@ def available() -> bool:
     return bool((s.view(np.uint32) == 0xC2CCA8F5).all() and (p == 0).all()
                 and (big == np.finfo(np.float32).max).all()
                 and after.view(np.uint32) == 0xC2CCA8F6)
+
+
+class Switch:
+    """Flip this thread between the spec's mode (round toward zero, FTZ, DAZ) and the mode it
+    had when the switch was made; ``close`` (or leaving the ``with`` block) restores the
+    latter. Cheaper than re-entering `toward_zero_ftz` around every operation."""
+
+    def __init__(self) -> None:
+        lib = _libm()
+        if lib is None:
+            raise RuntimeError("the hardware rounding mode is not available here")
+        self._lib = lib
+        self._default = _FEnv()
+        lib.fegetenv(ctypes.byref(self._default))
+        self._spec = _FEnv.from_buffer_copy(self._default)
+        self._spec.mxcsr = ((self._default.mxcsr & ~0x6000) | _RC_TOWARD_ZERO | _FTZ | _DAZ)
+        self.in_spec = False
+
+    def spec(self) -> None:
+        if not self.in_spec:
+            self._lib.fesetenv(ctypes.byref(self._spec))
+            self.in_spec = True
+
+    def default(self) -> None:
+        if self.in_spec:
+            self._lib.fesetenv(ctypes.byref(self._default))
+            self.in_spec = False
+
+    close = default
+
+    def __enter__(self) -> Switch:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.default()

@@ -54,7 +54,7 @@ Decisions taken where the extension is silent (see also each method's docstring)
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, TypeAlias
 
 import numpy as np
@@ -266,14 +266,49 @@ def _rcc_clamp(u: Array) -> Array:
     return np.copysign(mag, u)
 
 
+def _zero_where(x: Array, cond: Array) -> Array:
+    """A copy of ``x`` with +0 where ``cond``, by masking the bits: NumPy's ``where`` branches
+    per element and is several times slower on unpredictable masks."""
+    ints = np.int64 if x.dtype == np.float64 else np.int32
+    keep = np.subtract(cond, 1, dtype=ints)  # all ones where not cond, 0 where cond
+    return np.bitwise_and(x.view(ints), keep).view(x.dtype)
+
+
 def _lit_clamp(x: Array, y: Array, w: Array) -> tuple[Array, Array, Array]:
     """The clamps of the LIT RTL, with IEEE comparisons (NaN passes them unchanged). ``y`` comes
     back as |y| since LOG works on the absolute value (so -0 means +0)."""
     c = np.asarray(LIT_POWER_MAX, dtype=w.dtype)
-    w = np.where(w < -c, -c, np.where(w > c, c, w))
-    x = np.where(x < 0, np.zeros((), x.dtype), x)
-    y = np.abs(np.where(y < 0, np.zeros((), y.dtype), y))
+    if w.size == 1:
+        w = np.where(w < -c, -c, np.where(w > c, c, w))
+    else:
+        w = np.clip(w, -c, c)  # NaN passes np.clip, as it passes the RTL's comparisons
+    x = _zero_where(x, x < 0)
+    y = np.abs(_zero_where(y, y < 0))
     return x, y, w
+
+
+def _lit_power(lx: Array, y: Array, w: Array,
+               power: Callable[[Array, Array], Array]) -> Array:
+    """LIT's destination.z: ``power(y, w)`` (which applies the y and w clamps) where the
+    clamped x is positive, 0 elsewhere. The power is evaluated only at those vertices (on
+    gathered copies): it is by far the dearest step, and a lit surface faces the light at
+    only about half of its vertices. Every element gets exactly the value a full-width
+    evaluation would give it."""
+    shape = np.broadcast_shapes(lx.shape, y.shape, w.shape)
+    lit = np.broadcast_to(lx > 0, shape)
+    dtype = np.result_type(y.dtype, w.dtype)
+    lz = np.zeros(shape, dtype=dtype)
+    if lit.all():
+        lz[...] = power(np.ascontiguousarray(np.broadcast_to(y, shape)),
+                        np.ascontiguousarray(np.broadcast_to(w, shape)))
+        return lz
+    idx = np.flatnonzero(lit)
+    if idx.size:
+        yy = np.broadcast_to(y, shape).reshape(-1)[idx]
+        ww = w.reshape(-1)[:1] if w.size == 1 else np.broadcast_to(w, shape).reshape(-1)[idx]
+        lz.reshape(-1)[idx] = power(yy, np.broadcast_to(ww, yy.shape).copy() if ww.size == 1
+                                    and yy.size > 1 else ww)
+    return lz
 
 
 def _log_parts(a: Array, qz: Array) -> tuple[Array, Array, Array]:
@@ -578,10 +613,15 @@ class _Spec(Numerics):
         become +NaN; a NaN x gives destination.z = 0 (``NaN > 0`` is false)."""
         scalar, (tx, ty, tw) = _prep(_F32, x, y, w)
         with quiet():
-            tx, ty, tw = _lit_clamp(_ftz32(tx), _ftz32(ty), _ftz32(tw))
-            p = _rn32(np.power(ty.astype(np.float64), tw.astype(np.float64)))
-            lz = np.where(tx > 0, p, np.float32(0))
-            ly = _canon_nan(_widen(tx, lz.shape))
+            tx = _ftz32(tx)
+
+            def power(yy: Array, ww: Array) -> Array:
+                _, yy, ww = _lit_clamp(tx[:0], _ftz32(yy), _ftz32(ww))
+                return _rn32(np.power(yy.astype(np.float64), ww.astype(np.float64)))
+
+            lx = _zero_where(tx, tx < 0)
+            lz = _lit_power(lx, ty, tw, power)
+            ly = _canon_nan(_widen(lx, lz.shape))
         return _ret(ly, scalar), _ret(lz, scalar)
 
 
@@ -686,12 +726,23 @@ class _Fast(Numerics):
         return _ret(qx, scalar), _ret(qy, scalar), _ret(qz, scalar)
 
     def lit(self, x: Operand, y: Operand, w: Operand) -> tuple[Any, Any]:
-        """LIT in float32: clamps, then x > 0 ? pow(|y|, w) : 0."""
+        """LIT in float32: clamps, then x > 0 ? exp2(w * log2|y|) : 0, with y^0 = 1."""
         scalar, (tx, ty, tw) = _prep(_F32, x, y, w)
         with quiet():
-            tx, ty, tw = _lit_clamp(tx, ty, tw)
-            lz = np.where(tx > 0, np.power(ty, tw), np.float32(0))
-        return _ret(_widen(tx, lz.shape), scalar), _ret(lz, scalar)
+            lx = _zero_where(tx, tx < 0)
+
+            def power(yy: Array, ww: Array) -> Array:
+                # The spec's own formula, EXP(w * LOG(y)), on float32 exp2/log2 (NumPy's
+                # vectorised loops: a little faster than powf and as accurate as LIT needs);
+                # w = 0 gives 1 for every base, as §2.14.1.10.17 notes (0 * anything = 0).
+                _, yy, ww = _lit_clamp(lx[:0], yy, ww)
+                r = np.exp2(ww * np.log2(yy))
+                if ww.size == 1:
+                    return np.full_like(r, 1.0) if ww.reshape(-1)[0] == 0 else r
+                return np.where(ww == 0, np.float32(1.0), r)
+
+            lz = _lit_power(lx, ty, tw, power)
+        return _ret(_widen(lx, lz.shape), scalar), _ret(lz, scalar)
 
 
 class _Exact(Numerics):

@@ -15,13 +15,16 @@ in the same order, so the two agree to the bit.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
 
+from .. import fpenv
 from .. import numerics as nm
 from ..analysis import live_masks, needed_slots
 from ..ir import Program, RegFile, SrcReg
@@ -65,6 +68,7 @@ class Op:
     outs: tuple[int, ...]
     takes_out: bool = False  # fn accepts out= (only with one output)
     name: str = ""
+    rz: bool = False  # runs in the CPU's round-toward-zero mode (hardware spec path)
 
 
 @dataclass
@@ -79,6 +83,7 @@ class Plan:
     nslots: int = 0
     int_bufs: set[int] = field(default_factory=set)  # buffers holding A0 (int32)
     condition_loads: bool = False  # spec: flush denormal inputs as they are loaded
+    hardware: bool = False  # spec's add/mul on the CPU's round-toward-zero mode (fpenv)
 
 
 class Compiler:
@@ -89,6 +94,14 @@ class Compiler:
         self.constants = inputs.constants
         self.attributes = inputs.attributes
         self.plan = Plan(self.n, condition_loads=self.n.name == "spec")
+        # spec's rounded add/multiply: on the CPU's own round-toward-zero mode where it is
+        # available and asked for, else the policy's software emulation (same bits).
+        hw = (self.n.name == "spec" and inputs.options.get("hardware_rounding", True)
+              and fpenv.available())
+        self.plan.hardware = bool(hw)
+        self.arith: Any = HARDWARE_SPEC if hw else self.n
+        self.zero_rule = self.n.name in ("spec", "exact")  # §2.14.1.11: 0 * x = +0
+        self.raw: set[int] = set()  # hardware results whose NaNs are not yet canonical
         self.next_id = 0
         self.memo: dict[tuple[Any, ...], tuple[Value, ...]] = {}
         zero, one = self.const(0.0), self.const(1.0)
@@ -105,21 +118,40 @@ class Compiler:
         self.next_id += 1
         return Buf(self.next_id)
 
+    def canonical(self, v: Any) -> Any:
+        """``v`` with canonical NaNs: a `canon` step after a hardware result (see
+        _HardwareSpec)."""
+        if isinstance(v, Buf) and v.id in self.raw:
+            return self.emit("canon", HARDWARE_SPEC.canon, (v,))[0]
+        return v
+
     def emit(self, name: str, fn: Callable[..., Any], args: tuple[Any, ...], nout: int = 1,
              takes_out: bool = False) -> tuple[Value, ...]:
         """A step, folded when every operand is a constant and shared when already computed."""
+        if name in ("neg", "SLT", "SGE") and self.raw:
+            args = tuple(self.canonical(a) for a in args)
         key = (name, *(a.key if isinstance(a, Const | Buf) else
                        ("x", id(a) if isinstance(a, np.ndarray) else repr(a)) for a in args))
         if key in self.memo:
             return self.memo[key]
+        if name == "MUL" and self.zero_rule and any(
+                isinstance(a, Const) and a.value == 0 for a in args):
+            result0: tuple[Value, ...] = (self.const(0.0),)  # §2.14.1.11: 0 * anything = +0
+            self.memo[key] = result0
+            return result0
         if all(not isinstance(a, Buf) for a in args):
+            if getattr(fn, "__self__", None) is HARDWARE_SPEC:
+                fn = getattr(self.n, fn.__name__)  # fold with the software twin: same bits
             raw = fn(*(a.value if isinstance(a, Const) else a for a in args))
             vals = tuple(raw) if nout > 1 else (raw,)
             result: tuple[Value, ...] = tuple(Const(np.asarray(v)[()]) for v in vals)
         else:
             result = tuple(self.new_buf() for _ in range(nout))
+            rz = getattr(fn, "__self__", None) is HARDWARE_SPEC and name != "canon"
+            if rz:
+                self.raw.update(b.id for b in result)  # type: ignore[union-attr]
             self.plan.ops.append(Op(fn, args, tuple(b.id for b in result),  # type: ignore[union-attr]
-                                    takes_out and nout == 1, name))
+                                    takes_out and nout == 1, name, rz))
         self.memo[key] = result
         return result
 
@@ -162,6 +194,12 @@ class Compiler:
             self.columns[comp] = np.ascontiguousarray(table[:, comp])
         return self.emit("gather", _gather, (self.a0, offset, self.columns[comp]))[0]
 
+    def mad(self, a: Value, b: Value, c: Value) -> Value:
+        """MAD as the policy defines it, add(mul(a, b), c): two steps, so that the product is
+        shared with other instructions and a zero factor folds away."""
+        prod = self.emit("MUL", self.arith.mul, (a, b), takes_out=True)[0]
+        return self.emit("ADD", self.arith.add, (prod, c), takes_out=True)[0]
+
     # -- instructions ---------------------------------------------------------------------
     def compile(self, outputs: tuple[int, ...]) -> Plan:
         masks = live_masks(self.program, outputs)
@@ -182,36 +220,36 @@ class Compiler:
                 self.regs[(ins.dst.file, ins.dst.index, c)] = values[c]
         plan = self.plan
         for o in outputs:
-            plan.results[o] = [self.regs.get((RegFile.OUTPUT, o, c),
-                                             self.defaults[RegFile.OUTPUT][c]) for c in range(4)]
+            plan.results[o] = [self.canonical(self.regs.get((RegFile.OUTPUT, o, c),
+                                                            self.defaults[RegFile.OUTPUT][c]))
+                               for c in range(4)]
         return plan
 
     def instruction(self, op: str, a: list[dict[int, Value]], comps: list[int]
                     ) -> dict[int, Value]:
-        n, e = self.n, self.emit
+        n, e, ar = self.n, self.emit, self.arith
         one = self.const(1.0)
         if op == "MOV":
             return {c: a[0][c] for c in comps}
-        binary = {"MUL": (n.mul, True), "ADD": (n.add, True), "SUB": (n.sub, True),
+        binary = {"MUL": (ar.mul, True), "ADD": (ar.add, True), "SUB": (ar.sub, True),
                   "MIN": (n.min, False), "MAX": (n.max, False), "SLT": (n.slt, False),
                   "SGE": (n.sge, False)}
         if op in binary:
             fn, takes_out = binary[op]
             return {c: e(op, fn, (a[0][c], a[1][c]), takes_out=takes_out)[0] for c in comps}
         if op == "MAD":
-            return {c: e("MAD", n.mad, (a[0][c], a[1][c], a[2][c]), takes_out=True)[0]
-                    for c in comps}
+            return {c: self.mad(a[0][c], a[1][c], a[2][c]) for c in comps}
         if op == "ABS":
             return {c: e("ABS", n.abs, (a[0][c],))[0] for c in comps}
         if op in ("DP3", "DP4", "DPH"):
             # The same left-to-right order as Numerics.dot: ((t0 + t1) + t2) + t3.
             count = 4 if op == "DP4" else 3
-            acc = e("MUL", n.mul, (a[0][0], a[1][0]), takes_out=True)[0]
+            acc = e("MUL", ar.mul, (a[0][0], a[1][0]), takes_out=True)[0]
             for i in range(1, count):
-                prod = e("MUL", n.mul, (a[0][i], a[1][i]), takes_out=True)[0]
-                acc = e("ADD", n.add, (acc, prod), takes_out=True)[0]
+                prod = e("MUL", ar.mul, (a[0][i], a[1][i]), takes_out=True)[0]
+                acc = e("ADD", ar.add, (acc, prod), takes_out=True)[0]
             if op == "DPH":
-                acc = e("ADD", n.add, (acc, a[1][3]), takes_out=True)[0]
+                acc = e("ADD", ar.add, (acc, a[1][3]), takes_out=True)[0]
             return dict.fromkeys(comps, acc)
         if op in ("RCP", "RSQ", "RCC"):
             fn = {"RCP": n.rcp, "RSQ": n.rsq, "RCC": n.rcc}[op]
@@ -231,13 +269,61 @@ class Compiler:
         if op == "DST":
             out = {0: one}
             if 1 in comps:
-                out[1] = e("MUL", n.mul, (a[0][1], a[1][1]), takes_out=True)[0]
+                out[1] = e("MUL", ar.mul, (a[0][1], a[1][1]), takes_out=True)[0]
             if 2 in comps:
                 out[2] = a[0][2]
             if 3 in comps:
                 out[3] = a[1][3]
             return {c: out[c] for c in comps}
         raise AssertionError(f"no SIMD lowering for {op}")
+
+
+class _HardwareSpec:
+    """spec's add, sub and mul for use while the CPU rounds toward zero and flushes denormals
+    (fpenv.Switch.spec): NumPy's own float32 loops then round as §2.14.1.11 asks, and what
+    remains is 0 * x = +0.
+
+    Their NaN results are the CPU's (a propagated payload, or -NaN for Inf - Inf), not yet the
+    spec's +NaN. Only three things can tell NaNs apart: SLT/SGE's ordering, negation (which
+    flips the sign that SLT/SGE would then see) and the bits of an output. Every other
+    operation maps any NaN operand to +NaN or to a non-NaN regardless of its sign. So the
+    compiler inserts `canon` just before those three consumers of a hardware result, which
+    gives the same bits as canonicalising after every step."""
+
+    def __init__(self) -> None:
+        self._scratch = threading.local()
+
+    def _mask(self, n: int) -> np.ndarray:
+        buf = getattr(self._scratch, "mask", None)
+        if buf is None or len(buf) < n:
+            buf = self._scratch.mask = np.empty(n, dtype=bool)
+        return buf[:n]
+
+    def add(self, a: Any, b: Any, out: np.ndarray) -> np.ndarray:
+        return np.add(a, b, out=out)
+
+    def sub(self, a: Any, b: Any, out: np.ndarray) -> np.ndarray:
+        return np.subtract(a, b, out=out)  # a - b is a + (-b), zero signs included
+
+    def mul(self, a: Any, b: Any, out: np.ndarray) -> np.ndarray:
+        np.multiply(a, b, out=out)
+        # §2.14.1.11: (+-)0 * x = +0 for every x, Inf and NaN included. (A zero constant
+        # factor never gets here: the compiler folds it.)
+        arrays = [x for x in (a, b) if np.ndim(x)]
+        mask = self._mask(len(out))
+        np.equal(arrays[0], 0, out=mask)
+        if len(arrays) == 2:
+            np.logical_or(mask, np.equal(arrays[1], 0), out=mask)
+        np.copyto(out, np.float32(0.0), where=mask)
+        return out
+
+    @staticmethod
+    def canon(x: np.ndarray) -> np.ndarray:
+        """A copy of ``x`` with every NaN the canonical +NaN."""
+        return np.where(np.isnan(x), nm.CANONICAL_NAN, x)
+
+
+HARDWARE_SPEC = _HardwareSpec()
 
 
 def _gather(a0: np.ndarray, offset: int, column: np.ndarray) -> np.ndarray:
@@ -283,49 +369,67 @@ def allocate(plan: Plan) -> None:
     plan.slots = slot_of
 
 
-def _run_chunk(plan: Plan, inputs: RunInputs, start: int, stop: int,
-               store: list[np.ndarray], ints: dict[int, np.ndarray],
-               results: dict[int, np.ndarray]) -> None:
-    m = stop - start
-    full = m == len(store[0]) if store else True
-    bufs = store if full else [b[:m] for b in store]
-    slots = plan.slots
-    values: dict[int, Any] = {}
+class _Linked:
+    """A plan bound to one thread's buffers for chunks of ``m`` vertices: every step becomes a
+    call with its operands already resolved (a functools.partial where NumPy writes into
+    ``out=``), so running a chunk costs one Python call per step and holds the GIL as little
+    as possible."""
 
-    def get(arg: Any) -> Any:
-        if isinstance(arg, Const):
-            return arg.value
-        if isinstance(arg, Buf):
-            return values[arg.id]
-        return arg
+    def __init__(self, plan: Plan, m: int, store: list[np.ndarray],
+                 switch: fpenv.Switch | None) -> None:
+        bufs = [b[:m] for b in store]
+        ints: dict[int, np.ndarray] = {b: np.empty(m, dtype=np.int32) for b in plan.int_bufs}
 
-    for buf, attr, comp in plan.loads:
-        dest = bufs[slots[buf]]
-        np.copyto(dest, inputs.attributes[attr][start:stop, comp], casting="same_kind")
-        if plan.condition_loads:
-            dest[...] = plan.numerics.condition(dest)
-        values[buf] = dest
-    for op in plan.ops:
-        args = [get(a) for a in op.args]
-        if op.takes_out:
-            dest = bufs[slots[op.outs[0]]]
-            op.fn(*args, out=dest)
-            values[op.outs[0]] = dest
-            continue
-        raw = op.fn(*args)
-        outs = raw if len(op.outs) > 1 else (raw,)
-        for buf, val in zip(op.outs, outs, strict=True):
-            if buf in plan.int_bufs:
-                values[buf] = np.asarray(val)
-                continue
-            dest = bufs[slots[buf]]
-            dest[...] = val
-            values[buf] = dest
-    for o, vals in plan.results.items():
-        out = results[o]
-        for c, v in enumerate(vals):
-            if isinstance(v, Buf):
-                out[start:stop, c] = values[v.id]
+        def ref(arg: Any) -> Any:
+            if isinstance(arg, Const):
+                return arg.value
+            if isinstance(arg, Buf):
+                return ints[arg.id] if arg.id in ints else bufs[plan.slots[arg.id]]
+            return arg
+
+        def dest(buf: int) -> np.ndarray:
+            return ints[buf] if buf in ints else bufs[plan.slots[buf]]
+
+        self.loads = [(bufs[plan.slots[b]], attr, comp) for b, attr, comp in plan.loads]
+        self.steps: list[Callable[[], Any]] = []
+        mode = False
+        for op in plan.ops:
+            if switch is not None and op.rz != mode:
+                self.steps.append(switch.spec if op.rz else switch.default)
+                mode = op.rz
+            args = tuple(ref(a) for a in op.args)
+            outs = tuple(dest(b) for b in op.outs)
+            if op.takes_out:
+                self.steps.append(partial(op.fn, *args, out=outs[0]))
+            elif len(outs) == 1:
+                self.steps.append(partial(_into, outs[0], op.fn, args))
+            else:
+                self.steps.append(partial(_into_many, outs, op.fn, args))
+        if switch is not None and mode:
+            self.steps.append(switch.default)
+        self.stores = [(o, c, ref(v)) for o, vals in plan.results.items()
+                       for c, v in enumerate(vals) if isinstance(v, Buf)]
+
+    def run(self, plan: Plan, inputs: RunInputs, start: int, stop: int,
+            results: dict[int, np.ndarray]) -> None:
+        for dst, attr, comp in self.loads:
+            np.copyto(dst, inputs.attributes[attr][start:stop, comp], casting="same_kind")
+            if plan.condition_loads:
+                dst[...] = plan.numerics.condition(dst)
+        for step in self.steps:
+            step()
+        for o, c, src in self.stores:
+            results[o][start:stop, c] = src
+
+
+def _into(dst: np.ndarray, fn: Callable[..., Any], args: tuple[Any, ...]) -> None:
+    np.copyto(dst, fn(*args), casting="unsafe")
+
+
+def _into_many(dsts: tuple[np.ndarray, ...], fn: Callable[..., Any],
+               args: tuple[Any, ...]) -> None:
+    for d, v in zip(dsts, fn(*args), strict=True):
+        np.copyto(d, v, casting="unsafe")
 
 
 def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
@@ -354,9 +458,18 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
 
     def worker(first: int) -> None:
         store = [np.empty(chunk, dtype=policy.dtype) for _ in range(plan.nslots)]
-        with nm.quiet():
-            for s in starts[first::threads]:
-                _run_chunk(plan, inputs, s, min(s + chunk, n), store, {}, results)
+        switch = fpenv.Switch() if plan.hardware else None
+        linked: dict[int, _Linked] = {}
+        try:
+            with nm.quiet():
+                for s in starts[first::threads]:
+                    m = min(chunk, n - s)
+                    if m not in linked:
+                        linked[m] = _Linked(plan, m, store, switch)
+                    linked[m].run(plan, inputs, s, s + m, results)
+        finally:
+            if switch is not None:
+                switch.close()
 
     if threads == 1:
         worker(0)

@@ -6,6 +6,7 @@ import os
 import sys
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -18,3 +19,18 @@ settings.load_profile("ci" if os.environ.get("CI") == "true" else "dev")
 
 ROOT = Path(__file__).resolve().parent.parent
 PROGRAMS = ROOT / "programs"
+
+
+@pytest.fixture(autouse=True)
+def _require_gl(request: pytest.FixtureRequest) -> None:
+    """Tests marked ``gl`` need an OpenGL context: they skip without one on a user's machine,
+    but under CI=true a missing context fails them (a skipped GL test in CI is a failure)."""
+    if request.node.get_closest_marker("gl") is None:
+        return
+    from vpasm.backends.glsl import gl_available
+
+    ok, why = gl_available()
+    if not ok:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"CI=true but the GL backend cannot run: {why}")
+        pytest.skip(f"no OpenGL context: {why}")

@@ -10,7 +10,6 @@ project's other executors.
 from __future__ import annotations
 
 import dataclasses
-import os
 import re
 from pathlib import Path
 
@@ -33,17 +32,8 @@ INF, NAN = np.inf, np.nan
 F32 = np.float32
 
 
-@pytest.fixture(autouse=True)
-def _require_gl(request: pytest.FixtureRequest) -> None:
-    """GL tests need a context: skip without one, but fail under CI (a skipped GL test in CI
-    is a failure, DESIGN.md)."""
-    if request.node.get_closest_marker("gl") is None:
-        return
-    ok, why = gl.gl_available()
-    if not ok:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"CI=true but the GL backend cannot run: {why}")
-        pytest.skip(f"no OpenGL context: {why}")
+# Tests marked `gl` get tests/conftest.py's fixture: skipped without a GL context, except
+# under CI=true, where that is a failure.
 
 
 def _renderer_is_llvmpipe() -> bool:
@@ -165,7 +155,7 @@ def test_declares_only_what_the_program_uses() -> None:
     assert g.attributes == (OPOS, NRML)
     assert "layout(location = 2) in vec4 v_2;" in g.source
     assert "v_8" not in g.source
-    assert re.findall(r"vec4 (R\d+) = vec4\(0\.0\);", g.source) == ["R0", "R1", "R2", "R3"]
+    assert re.findall(r"vec4 (R\d+) = vec4\(vp_zero\);", g.source) == ["R0", "R1", "R2", "R3"]
     assert g.varyings == ("o_HPOS", "o_COL0")
     rel = gl.translate(program("ARL A0.x, v[TEX0].x;\nMOV o[TEX0], c[A0.x+1];"))
     assert "uniform vec4 c[96];" in rel.source and "int A0 = 0;" in rel.source
@@ -523,14 +513,15 @@ def test_slt_sge_use_the_spec_order_on_request() -> None:
 @pytest.mark.parametrize("precise", [True, False])
 def test_min_max_follow_the_rtl(precise: bool) -> None:
     # Without 'precise' Mesa turns a float select (t < u) ? t : u into fmin (measured), which
-    # differs for NaN and signed zeros: the translation selects on the bits instead.
+    # differs for signed zeros: the translation selects on the bits instead. A NaN operand
+    # gives NaN either way round, as the simd executor's policies decide.
     rows = [[NAN, 1.0, -0.0, 0.0]]
     mn = one("MIN o[TEX0], R8, R8.yxwz;", rows, precise=precise)  # (t < u) ? t : u
     mx = one("MAX o[TEX0], R8, R8.yxwz;", rows, precise=precise)  # (t >= u) ? t : u
-    np.testing.assert_array_equal(mn, [[1.0, NAN, 0.0, -0.0]])
-    np.testing.assert_array_equal(np.signbit(mn), [[False, False, False, True]])
-    np.testing.assert_array_equal(mx, [[1.0, NAN, -0.0, 0.0]])
-    np.testing.assert_array_equal(np.signbit(mx), [[False, False, True, False]])
+    np.testing.assert_array_equal(mn, [[NAN, NAN, 0.0, -0.0]])
+    np.testing.assert_array_equal(np.signbit(mn[:, 2:]), [[False, True]])
+    np.testing.assert_array_equal(mx, [[NAN, NAN, -0.0, 0.0]])
+    np.testing.assert_array_equal(np.signbit(mx[:, 2:]), [[True, False]])
 
 
 @pytest.mark.gl

@@ -199,6 +199,62 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     common(t)
     t.add_argument("--vertex", type=int, default=0, help="which vertex of .npy attributes")
     t.set_defaults(func=cmd_trace)
+    add_crosscheck(sub)
 
 
 __all__ = ["add_commands"]
+
+
+def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
+    from .crosscheck import crosscheck
+
+    program = _program(args.file)
+    given = bool(args.attr or args.const or args.constants)
+    attributes = parse_attributes(args.attr) if given else None
+    constants = parse_constants(args.constants, args.const) if given else None
+    if given and attributes is not None:
+        n_given = {np.shape(a)[0] for a in attributes.values() if np.ndim(a) == 2}
+        if not n_given:  # one value per attribute: replicate it --vertices times
+            attributes = {k: np.tile(np.atleast_1d(v), (args.vertices, 1))
+                          for k, v in attributes.items()}
+    report = crosscheck(program, attributes, constants, n=args.vertices, seed=args.seed,
+                        extremes=args.extremes, name=args.file)
+    if args.json:
+        print(json.dumps(report.as_dict(), indent=2))
+        return 0 if report.ok else 1
+    for side in report.sides:
+        table = Table(title=f"{args.file}: simd vs gl, numerics {side.numerics}, "
+                            f"{report.n} vertices")
+        for col in ("output", "max |diff|", "max ulp", "beyond tolerance", "tolerance (max)",
+                    "unbounded"):
+            table.add_column(col, justify="right")
+        for o in side.outputs:
+            table.add_row(o.name, f"{o.max_abs:.3g}", str(o.max_ulp),
+                          f"[red]{o.beyond}[/red]" if o.beyond else "0",
+                          f"{o.tolerance:.3g}", str(o.unbounded))
+        out.print(table)
+        if side.worst_vertex is not None:
+            out.print(f"worst vertex {side.worst_vertex} ({side.worst_output}, "
+                      f"{side.ratio:.3g} of its tolerance)")
+            if side.parting:
+                out.print(f"  first instruction where the sides part: {side.parting}")
+    if report.inputs:
+        out.print("worst vertex inputs: " + "; ".join(
+            f"{k} = ({', '.join(f'{x:.9g}' for x in v)})" for k, v in report.inputs.items()))
+    out.print("[green]within tolerance[/green]" if report.ok else "[red]beyond tolerance[/red]")
+    return 0 if report.ok else 1
+
+
+def add_crosscheck(sub: argparse._SubParsersAction) -> None:
+    c = sub.add_parser("crosscheck", help="compare the simd executor with GL (llvmpipe)")
+    c.add_argument("file", metavar="FILE")
+    c.add_argument("--attr", action="append", metavar="NAME=VALUE")
+    c.add_argument("--const", action="append", metavar="c[N]=x,y,z,w")
+    c.add_argument("--constants", metavar="FILE.npy")
+    c.add_argument("--vertices", type=int, default=4096, metavar="N",
+                   help="random vertices (default 4096)")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--extremes", action="store_true",
+                   help="random inputs include ±0, denormals, ±FLT_MAX, ±Inf, NaN")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=cmd_crosscheck)

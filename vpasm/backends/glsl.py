@@ -213,7 +213,9 @@ int vp_arl(float t) {{
 
 def _helper_rel(size: int) -> str:
     # §2.14.1.9: relative reads outside the parameter file read (0,0,0,0).
-    return (f"vec4 vp_rel(int i) {{ return (i >= 0 && i < {size}) ? c[i] : vec4(0.0); }}\n")
+    # The out-of-range zero comes from the vp_zero uniform: with A0 known at compile time a
+    # literal would let Mesa fold x * 0 to 0 for Inf and NaN x (measured).
+    return (f"vec4 vp_rel(int i) {{ return (i >= 0 && i < {size}) ? c[i] : vec4(vp_zero); }}\n")
 
 
 # A per-component choice made on the bits: mix()/?: on floats lets Mesa turn the RTL's
@@ -275,11 +277,15 @@ Emitter = Callable[[_Emit], str]
 
 
 def _select(cond_fn: str) -> Emitter:
-    # MIN/MAX as the RTL's (t < u) ? t : u and (t >= u) ? t : u, per component, so that NaN
-    # and signed zeros come out as the RTL says.
+    # MIN/MAX as the RTL's (t < u) ? t : u and (t >= u) ? t : u, per component, so that
+    # signed zeros come out as the RTL says; a NaN operand gives NaN, as vpasm's policies
+    # decide (§2.14.1.11: computations involving NaN give NaN; spec/ISA.md).
     def emit(e: _Emit) -> str:
         t, u = e.vec[0], e.vec[1]
-        return e.call("pick", "vp_pick", f"{cond_fn}({t}, {u})", t, u)
+        chosen = e.call("pick", "vp_pick", f"{cond_fn}({t}, {u})", t, u)
+        either_nan = f"bvec4(uvec4(isnan({t})) | uvec4(isnan({u})))"
+        return e.call("pick", "vp_pick", either_nan, "vec4(uintBitsToFloat(0x7FC00000u))",
+                      chosen)
     return emit
 
 
@@ -484,12 +490,17 @@ class _Translator:
             lines.append(f"uniform vec4 c[{constants}];")
         if uses_mvp:
             lines.append("uniform mat4 vp_mvp;  // NV_position_invariant: HPOS as GL computes it")
+        if self.temps or self.relative:
+            # Temporaries start at 0 (§2.14.1.4), but a literal 0 lets Mesa fold x * 0 to 0
+            # and x + 0 to x, which IEEE does not allow for Inf and NaN (measured): the zero
+            # comes from a uniform the compiler cannot see through.
+            lines.append("uniform float vp_zero;")
         varyings = tuple(f"o_{OUTPUT_NAMES[o]}" for o in self.outputs)
         lines += [f"{qualifier}out vec4 {name};" for name in varyings]
         lines += self.helper_text().splitlines()
         lines.append("void main() {")
         # Initial values (§2.14.1.3-2.14.1.5): temporaries 0, results (0,0,0,1), A0 0.
-        lines += [f"    {qualifier}vec4 R{i} = vec4(0.0);" for i in sorted(self.temps)]
+        lines += [f"    {qualifier}vec4 R{i} = vec4(vp_zero);" for i in sorted(self.temps)]
         if self.uses_address:
             lines.append("    int A0 = 0;")
         lines += [f"    {name} = vec4(0.0, 0.0, 0.0, 1.0);" for name in varyings]
@@ -683,6 +694,8 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
             kept = prog["c"].array_length
             constants = np.ascontiguousarray(inputs.constants[:kept], dtype=np.float32)
             prog["c"].write(constants.tobytes())
+        if "vp_zero" in prog:
+            prog["vp_zero"].value = 0.0
         if mvp is not None and "vp_mvp" in prog:
             prog["vp_mvp"].write(np.ascontiguousarray(mvp.T).tobytes())  # GLSL: column-major
 

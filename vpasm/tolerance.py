@@ -1,0 +1,306 @@
+"""How far two correct implementations of a program may disagree, vertex by vertex.
+
+A forward error analysis over the program, in float64: every register component carries a value
+(the spec's semantics, exact arithmetic) and a bound on how far any implementation that follows
+§2.14.1.10-2.14.1.11 may stray from it, built from the spec's own precision clauses:
+
+* each rounded add or multiply: one float32 ulp of the result (round toward zero is within one
+  ulp of the exact value, round to nearest within half of one) plus 2^-126 for a result that a
+  side may flush where the other keeps a denormal; a dot product or MAD may be evaluated in another
+  order or fused on the GL side, so its sums get an ulp of the sum of the terms' magnitudes;
+* RCP and RSQ: a relative 2^-22 (§2.14.1.10.6-7), plus the propagated input error;
+* EXP and LOG: 2^-11 on the approximate z component (§2.14.1.10.15-16), exact x and y;
+* LIT: the EXP/LOG combination for its power (§2.14.1.11), i.e. a relative
+  (1 + ln 2 |w|) 2^-11, plus the propagated errors of y and w;
+* comparisons (SLT, SGE), floors (ARL, EXP, LOG's exponent) and LIT's x > 0 test may go either
+  way when their operands are within their bounds of the decision point: the bound then covers
+  both outcomes (1 for SLT/SGE, infinite where a relative address or an exponent may change);
+* inputs: exact, except denormals, which either side may flush (2^-126).
+
+The bound is on each side's distance from the exact value, so two sides may differ by twice
+the bound: that is the tolerance. Where the true value is near FLT_MAX one side may round to Inf
+and the other not: the bound is infinite there (an "unbounded" vertex, reported as such).
+Non-finite results are compared as such (both NaN, or the same infinity).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .backends import RunInputs, full_attribute
+from .ir import Instruction, RegFile, SrcReg
+from .isa import NUM_OUTPUTS, NUM_PARAMS, NUM_TEMPS
+
+EPS32 = 2.0**-23  # an ulp of float32 relative to the value (upper bound for normal numbers)
+TINY = 2.0**-126  # smallest normal float32: a flushed denormal differs by less than this
+FLT_MAX = float(np.finfo(np.float32).max)
+APPX = 2.0**-11  # §2.14.1.10.15-16: EXP/LOG approximations
+RCP_REL = 2.0**-22  # §2.14.1.10.6-7: RCP/RSQ relative precision
+INF = np.inf
+
+
+@dataclass
+class Bounded:
+    """A per-vertex value and the bound on its error."""
+
+    v: np.ndarray
+    e: np.ndarray
+
+
+def _rho(v: np.ndarray) -> np.ndarray:
+    """One rounding of a float32 result near ``v`` (either side's rounding, either mode)."""
+    with np.errstate(all="ignore"):
+        return np.abs(v) * EPS32 + TINY
+
+
+def _finish(v: np.ndarray, e: np.ndarray) -> Bounded:
+    with np.errstate(all="ignore"):
+        e = np.where(np.abs(v) + e >= FLT_MAX, INF, e)  # may overflow on one side only
+        e = np.where(np.isnan(e), INF, e)
+    return Bounded(v, e)
+
+
+def _mul(a: Bounded, b: Bounded) -> Bounded:
+    with np.errstate(all="ignore"):
+        v = a.v * b.v
+        e = np.abs(a.v) * b.e + np.abs(b.v) * a.e + a.e * b.e + _rho(v)
+        exact_zero = ((a.v == 0) & (a.e == 0)) | ((b.v == 0) & (b.e == 0))
+        v = np.where(exact_zero, 0.0, v)  # §2.14.1.11: 0 * x = 0 on both sides
+        e = np.where(exact_zero, 0.0, e)
+    return _finish(v, e)
+
+
+def _add(a: Bounded, b: Bounded, magnitude: np.ndarray | None = None) -> Bounded:
+    with np.errstate(all="ignore"):
+        v = a.v + b.v
+        mag = np.abs(v) if magnitude is None else magnitude
+        e = a.e + b.e + mag * EPS32 + TINY
+    return _finish(v, e)
+
+
+def _dot(pairs: list[tuple[Bounded, Bounded]], extra: Bounded | None = None) -> Bounded:
+    terms = [_mul(a, b) for a, b in pairs] + ([extra] if extra is not None else [])
+    mag = sum(np.abs(t.v) + t.e for t in terms)  # any order of summation is covered
+    acc = terms[0]
+    for t in terms[1:]:
+        acc = _add(acc, t, magnitude=mag)
+    return acc
+
+
+def _uncertain(decision: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """Where a comparison against ``decision`` (distance from the threshold) may flip."""
+    with np.errstate(all="ignore"):
+        return ~(np.abs(decision) > width)
+
+
+class ErrorModel:
+    """Runs the bound analysis for `RunInputs` and keeps every instruction's result."""
+
+    def __init__(self, inputs: RunInputs) -> None:
+        self.inputs = inputs
+        n = inputs.n
+        self.n = n
+        zero = np.zeros(n)
+        self.temps = [[Bounded(zero, zero) for _ in range(4)] for _ in range(NUM_TEMPS)]
+        self.outputs = [[Bounded(zero, zero) for _ in range(3)] + [Bounded(zero + 1, zero)]
+                        for _ in range(NUM_OUTPUTS)]
+        self.a0 = np.zeros(n)
+        self.a0_unsure = np.zeros(n, dtype=bool)
+        self.consts = np.asarray(inputs.constants, dtype=np.float64)
+        self.steps: list[tuple[Instruction, list[Bounded] | None]] = []
+
+    @staticmethod
+    def _input(x: np.ndarray) -> Bounded:
+        x = np.asarray(x, dtype=np.float64)
+        e = np.where((x != 0) & (np.abs(x) < TINY), TINY, 0.0)  # either side may flush
+        return Bounded(x, e)
+
+    def read(self, src: SrcReg, slot: int) -> Bounded:
+        comp = src.swizzle[slot]
+        n = self.n
+        if src.file is RegFile.TEMP:
+            b = self.temps[src.index][comp]
+        elif src.file is RegFile.ATTRIB:
+            data = full_attribute(self.inputs.attributes[src.index], _F64)
+            b = self._input(np.broadcast_to(data[:, comp], (n,)))
+        elif src.relative:
+            addr = self.a0 + src.index
+            inside = (addr >= 0) & (addr < NUM_PARAMS)
+            col = self.consts[:, comp]
+            v = np.where(inside, col[np.where(inside, addr, 0).astype(np.int64)], 0.0)
+            b = self._input(v)
+            b = Bounded(b.v, np.where(self.a0_unsure, INF, b.e))
+        else:
+            b = self._input(np.full(n, self.consts[src.index, comp]))
+        return Bounded(-b.v, b.e) if src.negate else b
+
+    def run(self) -> ErrorModel:
+        for ins in self.inputs.program.instructions:
+            self.steps.append((ins, self.step(ins)))
+        return self
+
+    def step(self, ins: Instruction) -> list[Bounded] | None:
+        op = ins.opcode
+        src = [[self.read(s, k) for k in range(4)] for s in ins.srcs]
+        one = Bounded(np.ones(self.n), np.zeros(self.n))
+        if op == "ARL":
+            t = src[0][0]
+            with np.errstate(all="ignore"):
+                f = np.floor(t.v)
+                near = np.minimum(t.v - f, f + 1 - t.v)
+                self.a0 = np.clip(np.where(np.isfinite(t.v), f, 1e9), -1e9, 1e9)
+                # A0 may differ between the sides where t is within its bound of an integer.
+                self.a0_unsure = _uncertain(near, t.e) & (t.e > 0)
+            return None
+        if op == "MOV":
+            r = src[0]
+        elif op in ("MUL", "ADD", "SUB", "MIN", "MAX", "SLT", "SGE"):
+            r = [self.binary(op, src[0][i], src[1][i]) for i in range(4)]
+        elif op == "MAD":
+            r = [_add(_mul(src[0][i], src[1][i]), src[2][i]) for i in range(4)]
+        elif op == "ABS":
+            r = [Bounded(np.abs(s.v), s.e) for s in src[0]]
+        elif op in ("DP3", "DP4", "DPH"):
+            k = 4 if op == "DP4" else 3
+            d = _dot([(src[0][i], src[1][i]) for i in range(k)],
+                     src[1][3] if op == "DPH" else None)
+            r = [d] * 4
+        elif op in ("RCP", "RCC"):
+            r = [self.rcp(src[0][0], op == "RCC")] * 4
+        elif op == "RSQ":
+            r = [self.rsq(src[0][0])] * 4
+        elif op == "EXP":
+            r = [*self.exp(src[0][0]), one]
+        elif op == "LOG":
+            r = [*self.log(src[0][0]), one]
+        elif op == "LIT":
+            r = [one, *self.lit(src[0][0], src[0][1], src[0][3]), one]
+        elif op == "DST":
+            r = [one, _mul(src[0][1], src[1][1]), src[0][2], src[1][3]]
+        else:
+            raise AssertionError(f"no error model for {op}")
+        dst = ins.dst
+        reg = self.temps[dst.index] if dst.file is RegFile.TEMP else (
+            self.outputs[dst.index] if dst.file is RegFile.OUTPUT else None)
+        if reg is not None:
+            for c in dst.mask_indices:
+                reg[c] = r[c]
+        return r
+
+    @staticmethod
+    def binary(op: str, a: Bounded, b: Bounded) -> Bounded:
+        if op == "MUL":
+            return _mul(a, b)
+        if op == "ADD":
+            return _add(a, b)
+        if op == "SUB":
+            return _add(a, Bounded(-b.v, b.e))
+        if op in ("MIN", "MAX"):
+            v = np.minimum(a.v, b.v) if op == "MIN" else np.maximum(a.v, b.v)
+            return Bounded(v, np.maximum(a.e, b.e))
+        with np.errstate(all="ignore"):
+            v = (a.v < b.v) if op == "SLT" else (a.v >= b.v)
+            flip = _uncertain(a.v - b.v, a.e + b.e) & ~((a.e == 0) & (b.e == 0))
+        return Bounded(v.astype(np.float64), np.where(flip, 1.0, 0.0))
+
+    @staticmethod
+    def rcp(t: Bounded, clamped: bool) -> Bounded:
+        with np.errstate(all="ignore"):
+            v = 1.0 / t.v
+            e = t.e / (t.v * t.v) + np.abs(v) * RCP_REL + _rho(v)
+            e = np.where(_uncertain(t.v, t.e) & (t.e > 0), INF, e)
+            e = np.where(t.e == 0, np.abs(v) * RCP_REL + _rho(v), e)
+            if clamped:
+                v = np.copysign(np.clip(np.abs(v), 2.0**-64, 2.0**64), v)
+        return _finish(v, np.where(np.isfinite(v), e, np.where(t.e > 0, INF, 0.0)))
+
+    @staticmethod
+    def rsq(t: Bounded) -> Bounded:
+        with np.errstate(all="ignore"):
+            a = np.abs(t.v)
+            v = 1.0 / np.sqrt(a)
+            e = 0.5 * np.abs(v) * t.e / a + np.abs(v) * RCP_REL + _rho(v)
+            e = np.where((t.e > 0) & _uncertain(a, t.e), INF, e)
+        return _finish(v, np.where(np.isfinite(v), e, np.where(t.e > 0, INF, 0.0)))
+
+    @staticmethod
+    def exp(t: Bounded) -> list[Bounded]:
+        with np.errstate(all="ignore"):
+            f = np.floor(t.v)
+            near = np.minimum(t.v - f, f + 1 - t.v)
+            jump = _uncertain(near, t.e) & (t.e > 0)
+            qx = np.exp2(f)
+            qy = t.v - f
+            qz = np.exp2(t.v)
+            ex = np.where(jump, INF, 0.0)
+            ey = np.where(jump, INF, t.e + _rho(qy))
+            ez = qz * np.log(2) * t.e + APPX * qx + _rho(qz)
+            out = [_finish(qx, ex), _finish(qy, ey), _finish(qz, ez)]
+            # EXP's underflow special value (0, 0, 0, 1): below 2^-149 on every side; between
+            # 2^-149 and 2^-127 a side that keeps denormals (fast) gives 2^floor(t) and the
+            # fraction where a flushing side (spec, GL) gives 0.
+            under = f < -149
+            maybe = (f < -126) & ~under
+            for b, edge in zip(out, (TINY, 1.0, TINY), strict=True):
+                b.v = np.where(under | maybe, 0.0, b.v)
+                b.e = np.where(under & (t.e == 0), 0.0, np.where(under, INF, b.e))
+                b.e = np.where(maybe, np.maximum(b.e, edge), b.e)
+        return out
+
+    @staticmethod
+    def log(t: Bounded) -> list[Bounded]:
+        with np.errstate(all="ignore"):
+            a = np.abs(t.v)
+            m, ex = np.frexp(a)
+            qx = (ex - 1).astype(np.float64)
+            qy = m * 2.0
+            qz = np.log2(a)
+            near = np.abs(a - np.exp2(np.round(np.log2(a))))
+            jump = (t.e > 0) & (_uncertain(near, t.e) | _uncertain(a, t.e))
+            ey = t.e * np.exp2(-qx) + _rho(qy)
+            ez = t.e / (a * np.log(2)) + APPX + _rho(qz)
+        return [_finish(qx, np.where(jump, INF, 0.0)), _finish(qy, np.where(jump, INF, ey)),
+                _finish(qz, np.where(jump, INF, ez))]
+
+    @staticmethod
+    def lit(x: Bounded, y: Bounded, w: Bounded) -> list[Bounded]:
+        c = 128.0 - 1.0 / 256.0
+        with np.errstate(all="ignore"):
+            lx = np.where(x.v < 0, 0.0, x.v)
+            yy = np.where(y.v < 0, 0.0, y.v)
+            ww = np.clip(w.v, -c, c)
+            z = np.where(ww == 0, 1.0, np.power(yy, ww))
+            ez = (np.abs(ww * z / yy) * y.e + np.abs(z * np.log(yy)) * w.e
+                  + np.abs(z) * (1 + np.log(2) * np.abs(ww)) * APPX + _rho(z))
+            ez = np.where(ww == 0, w.e * np.abs(np.log(yy)), ez)
+            near0 = (y.e > 0) & _uncertain(yy, y.e)
+            # y may be 0 on one side: 0^w is 0 (w > 0), 1 (w = 0) or +Inf (w < 0).
+            ez = np.where(near0, np.where(ww < 0, INF, np.power(yy + y.e, ww) + APPX), ez)
+            ez = np.where(np.isnan(ez), INF, ez)
+            lit_sure = (lx > 0) & ~(_uncertain(x.v, x.e) & (x.e > 0))
+            dark = ~(lx > 0) & ~(_uncertain(x.v, x.e) & (x.e > 0))
+            vz = np.where(lx > 0, z, 0.0)
+            ez = np.where(lit_sure, ez, np.where(dark, 0.0, np.abs(z) + ez))
+        return [Bounded(lx, x.e), _finish(vz, ez)]
+
+
+class _F64:
+    """full_attribute's policy argument for an unconditioned float64 copy."""
+
+    dtype = np.dtype(np.float64)
+
+    @staticmethod
+    def condition(x: np.ndarray) -> np.ndarray:
+        return np.asarray(x, dtype=np.float64)
+
+
+def output_bounds(inputs: RunInputs) -> tuple[dict[int, np.ndarray], ErrorModel]:
+    """{output index: (n, 4) tolerance} for the requested outputs, and the model (whose
+    ``steps`` hold every instruction's per-component value and bound). The model bounds how
+    far *each* side may be from the exact value; two sides may then differ by twice that."""
+    model = ErrorModel(inputs).run()
+    out = {o: 2.0 * np.stack([model.outputs[o][c].e for c in range(4)], axis=1)
+           for o in inputs.outputs}
+    return out, model

@@ -15,7 +15,7 @@ test: $(STAMP) system-deps
 	$(PY) -m pytest -q
 
 bench: $(STAMP) system-deps
-	$(PY) -m pytest -q --benchmark-only --benchmark-enable tests/bench
+	$(PY) -m pytest -q -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds --benchmark-sort=name tests/bench/bench_lighting.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

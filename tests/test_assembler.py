@@ -146,8 +146,6 @@ def test_rule(body: list[str], code: str) -> None:
     (vp("OPTION NV_position_invariant;", HPOS, header="!!VP1.1"), "hpos-position-invariant"),
     (vp("OPTION NV_position_invariant;", "MOV o[COL0], c[A0.x+1];", header="!!VP1.1"),
      "relative-offset-position-invariant"),
-    (vp("OPTION NV_position_invariant;", "OPTION NV_position_invariant;",
-        "MOV o[COL0], R0;", header="!!VP1.1"), "duplicate-option"),
     (vp("OPTION NV_other;", HPOS, header="!!VP1.1"), "unknown-option"),
     (vp("OPTION NV_position_invariant;", "MOV o[COL0], R0;"), "option-not-allowed"),
     (vp(HPOS, "OPTION NV_position_invariant;", header="!!VP1.1"), "misplaced-option"),
@@ -163,6 +161,7 @@ def test_rule(body: list[str], code: str) -> None:
     ("!!VP1.0 FOO o[HPOS], v[0]; END", "unknown-opcode"),
     ("!!VP1.0 MOVX o[HPOS], v[0]; END", "unknown-opcode"),
     (" !!VP1.0 " + HPOS + " END", "missing-header"),
+    ("# comment\n!!VP1.0 " + HPOS + " END", "missing-header"),
     ("!!vp1.0 " + HPOS + " END", "missing-header"),
     ("!!VP1.0 END", "empty-program"),
     ("\n!!VP1.0 " + HPOS + " END", "missing-header"),
@@ -177,6 +176,14 @@ def test_128_instructions_is_legal_and_124_position_invariant() -> None:
     assert codes(vp(*[HPOS] * 128)) == []
     assert codes(vp("OPTION NV_position_invariant;", *["MOV o[COL0], R0;"] * 124,
                     header="!!VP1.1")) == []
+
+
+def test_repeated_option_and_spaced_suffix_letters_are_legal() -> None:
+    p = vpasm.parse(vp("OPTION NV_position_invariant;", "OPTION NV_position_invariant;",
+                       "MOV o[COL0].x y, v[0].w z y x;", header="!!VP1.1"))
+    assert p.options == ("NV_position_invariant",)
+    assert p.instructions[0].dst.mask == "xy" and p.instructions[0].srcs[0].swizzle == (
+        3, 2, 1, 0)
 
 
 def test_same_register_twice_is_legal() -> None:

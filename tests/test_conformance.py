@@ -39,32 +39,10 @@ ONLY_POLICY = {"simd_software": "spec"}
 POLICIES = ("spec", "fast", "exact")
 
 #: (vector id, backend, policy) -> why it fails: a vpasm bug, never a reason to change a vector.
-_FOLDED_NAN = (
-    "vpasm bug: simd.execute() returns canonical_nans(results) under every policy when the "
-    "whole program folds to constants (no ops, no loads), so a negated NaN leaves as +NaN "
-    "under spec/exact; the reference executor (and simd's per-vertex path) keep -NaN")
-XFAIL: dict[tuple[str, str, str], str] = {
-    (vid, backend, policy): _FOLDED_NAN
-    for vid in ("operands.computed_nan_negate_const", "registers.mov_nan_passthrough_const")
-    for backend in ("simd", "simd_chunked", "simd_software") for policy in ("spec", "exact")
-    if ONLY_POLICY.get(backend, policy) == policy
-}
+#: (Empty: the bugs these vectors found are fixed; strict xfails would flag a fixed one.)
+XFAIL: dict[tuple[str, str, str], str] = {}
 #: Load vectors (vector id -> why) that vpasm gets wrong.
-XFAIL_LOAD: dict[str, str] = {
-    "loading.header_after_comment": (
-        "vpasm bug: parser.py rejects whitespace before the header but a leading '#' comment "
-        "slips through (lark ignores comments anywhere), so the documented rule 'the header "
-        "must be the very first bytes' is not enforced"),
-    "loading.swizzle_spaced_letters": (
-        "vpasm deviation: the lexer reads a swizzle as one LETTERS token, so 'v[0].w z y x' is "
-        "a syntax error although §2.14.1.9 matches the suffix ignoring whitespace"),
-    "loading.mask_spaced_letters": (
-        "vpasm deviation: the lexer reads a write mask as one LETTERS token, so '.x y' is a "
-        "syntax error although each component is its own BNF token (§2.14.1.7)"),
-    "loading.option_twice": (
-        "vpasm deviation: parser.py reports duplicate-option, but NV_vertex_program1_1's "
-        "<optionSequence> allows repeating an option and no rule forbids it"),
-}
+XFAIL_LOAD: dict[str, str] = {}
 
 
 def _load() -> list[dict[str, Any]]:

@@ -526,9 +526,10 @@ def test_min_max_follow_the_rtl(precise: bool) -> None:
 
 @pytest.mark.gl
 def test_abs_and_sub() -> None:
-    out = one("ABS o[TEX0], -R8;", [[-0.0, 2.0, -3.0, -INF]])
+    out = one("ABS o[TEX0], -R8;", [[0.0, 2.0, -3.0, -INF]])
     np.testing.assert_array_equal(out, [[0.0, 2.0, 3.0, INF]])
-    assert np.signbit(out[0, 0])  # the RTL keeps -0 (ignoring the operand's sign)
+    assert np.signbit(out[0, 0])  # -(+0) is -0, and the RTL keeps (t >= 0) ? t : -t
+    assert not np.signbit(one("ABS o[TEX0], -R8;", [[-0.0, 0, 0, 0]])[0, 0])
     np.testing.assert_array_equal(one("SUB o[TEX0], R8, -R8.wzyx;", [[1, 2, 3, 4]]),
                                   [[5, 5, 5, 5]])
 

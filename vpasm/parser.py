@@ -80,13 +80,16 @@ def parse_raw(source: str | bytes, filename: str = "<program>"
     pos = _Positions(source)
     if not source.startswith(tuple(v.value for v in Version)):
         # The header token is the program's magic number (NV_vertex_program issues list): it
-        # must be the very first bytes, as Mesa also requires; not even whitespace may precede.
+        # must be the very first bytes, as Mesa also requires; not even whitespace or a
+        # comment may precede it.
         start = len(source) - len(source.lstrip(" \t\r\n"))
-        if start and source[start:].startswith(tuple(v.value for v in Version)):
+        rest = source[start:]
+        if rest.startswith(tuple(v.value for v in Version)) or (
+                rest.startswith("#") and any(v.value in rest for v in Version)):
             span = pos.span(0, 0)
             return None, [Diagnostic("missing-header", "the header must be the very first "
-                                     "characters of a program; remove what comes before it",
-                                     span.line, span.column, span.offset)]
+                                     "characters of a program; move it above what comes "
+                                     "before it", span.line, span.column, span.offset)]
     try:
         tree = _lark().parse(source)
     except UnexpectedInput as exc:
@@ -248,10 +251,7 @@ class _Builder:
             self.error("unknown-option",
                        f"unknown option {str(name)!r}; the only option is NV_position_invariant",
                        self.pos.token(name))
-        elif str(name) in self.options:
-            self.error("duplicate-option", f"option {name!s} given twice",
-                       self.pos.token(name))
-        else:
+        elif str(name) not in self.options:  # <optionSequence> may repeat an option
             self.options.append(str(name))
 
     def instruction(self, node: Tree) -> Instruction:
@@ -268,15 +268,16 @@ class _Builder:
     def suffix(self, node: Tree | None) -> tuple[str, Span] | None:
         if node is None:
             return None
-        letters = node.children[1]
-        assert isinstance(letters, Token)
-        span = self.pos.token(letters)
-        bad = sorted({ch for ch in str(letters) if ch not in COMPONENTS})
+        # §2.14.1.7: each component is a token of its own, so ".w z y x" is ".wzyx".
+        parts = [t for t in node.children[1:] if isinstance(t, Token)]
+        text = "".join(str(t) for t in parts)
+        span = self.pos.token(parts[0], parts[-1])
+        bad = sorted({ch for ch in text if ch not in COMPONENTS})
         if bad:
             self.error("bad-component",
                        f"{bad[0]!r} is not a component: components are x, y, z and w", span)
             return None
-        return str(letters), span
+        return text, span
 
     def dst(self, node: Tree) -> DstReg:
         reg = node.children[0]

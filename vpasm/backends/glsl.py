@@ -290,9 +290,10 @@ def _select(cond_fn: str) -> Emitter:
 
 
 def _abs(e: _Emit) -> str:
-    # NV_vertex_program1_1 §2.14.1.10.21: the RTL reads the source without its sign and keeps
-    # (t >= 0) ? t : -t, so ABS(-0) is -0, unlike GLSL's abs().
-    t = e.raw[0]
+    # NV_vertex_program1_1 §2.14.1.10.21: (t >= 0) ? t : -t, so ABS of a -0 is -0, unlike
+    # GLSL's abs(). The operand's sign applies first, as for every source (§2.14.1.9; the
+    # decision in spec/ISA.md, shared with the simd and reference executors).
+    t = e.vec[0]
     return e.call("pick", "vp_pick", f"greaterThanEqual({t}, vec4(0.0))", t, f"-{t}")
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import threading
+from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -432,14 +433,44 @@ def _into_many(dsts: tuple[np.ndarray, ...], fn: Callable[..., Any],
         np.copyto(d, v, casting="unsafe")
 
 
+_PLANS: OrderedDict[tuple[Any, ...], Plan] = OrderedDict()
+_PLANS_LOCK = threading.Lock()
+
+
+def _plan_key(inputs: RunInputs) -> tuple[Any, ...]:
+    """What a plan depends on: the program (equal programs compare equal), the outputs, the
+    policy, the constants, each attribute's width and, for a one-row attribute, its value."""
+    attrs = tuple((k, a.shape[1], a.tobytes() if a.shape[0] == 1 else None)
+                  for k, a in sorted(inputs.attributes.items()))
+    return (inputs.program, inputs.outputs, inputs.numerics, inputs.constants.tobytes(), attrs,
+            bool(inputs.options.get("hardware_rounding", True)))
+
+
+def compiled(inputs: RunInputs) -> Plan:
+    """The plan for ``inputs``, compiled once and kept (a few dozen, least recently used out):
+    a program rendered frame after frame or run chunk-sized batch after batch compiles once."""
+    key = _plan_key(inputs)
+    with _PLANS_LOCK:
+        plan = _PLANS.get(key)
+        if plan is not None:
+            _PLANS.move_to_end(key)
+            return plan
+    with nm.quiet():
+        plan = Compiler(inputs.program, inputs).compile(inputs.outputs)
+    allocate(plan)
+    with _PLANS_LOCK:
+        _PLANS[key] = plan
+        while len(_PLANS) > 32:
+            _PLANS.popitem(last=False)
+    return plan
+
+
 def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
     """Run ``inputs.program`` over every vertex; see vpasm.backends.RunInputs. Options:
     ``chunk`` (vertices per chunk) and ``threads`` (default: one per CPU, at most 2 chunks
     each)."""
     policy = nm.get(inputs.numerics)
-    with nm.quiet():
-        plan = Compiler(inputs.program, inputs).compile(inputs.outputs)
-    allocate(plan)
+    plan = compiled(inputs)
     n = inputs.n
     results: dict[int, np.ndarray] = {}
     for o, vals in plan.results.items():
@@ -449,7 +480,7 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
                 out[:, c] = v.value
         results[o] = out
     if n == 0 or (not plan.ops and not plan.loads):
-        return canonical_nans(results)
+        return canonical_nans(results) if policy.name == "fast" else results
     chunk = int(inputs.options.get("chunk", DEFAULT_CHUNK))  # type: ignore[call-overload]
     chunk = max(1, min(chunk, n))
     starts = list(range(0, n, chunk))

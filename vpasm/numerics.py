@@ -288,15 +288,19 @@ def _lit_clamp(x: Array, y: Array, w: Array) -> tuple[Array, Array, Array]:
 
 
 def _lit_power(lx: Array, y: Array, w: Array,
-               power: Callable[[Array, Array], Array]) -> Array:
+               power: Callable[[Array, Array], Array], compact: bool = True) -> Array:
     """LIT's destination.z: ``power(y, w)`` (which applies the y and w clamps) where the
-    clamped x is positive, 0 elsewhere. The power is evaluated only at those vertices (on
-    gathered copies): it is by far the dearest step, and a lit surface faces the light at
-    only about half of its vertices. Every element gets exactly the value a full-width
-    evaluation would give it."""
+    clamped x is positive, 0 elsewhere. With ``compact`` the power is evaluated only at those
+    vertices (on gathered copies): worth it where the power is dear (spec's float64 pow), as
+    a lit surface faces the light at only about half of its vertices. Every element gets
+    exactly the value a full-width evaluation would give it."""
     shape = np.broadcast_shapes(lx.shape, y.shape, w.shape)
     lit = np.broadcast_to(lx > 0, shape)
     dtype = np.result_type(y.dtype, w.dtype)
+    if not compact:
+        full = power(np.ascontiguousarray(np.broadcast_to(y, shape)),
+                     np.ascontiguousarray(np.broadcast_to(w, shape)) if w.size > 1 else w)
+        return _zero_where(np.asarray(full, dtype=dtype), ~lit)
     lz = np.zeros(shape, dtype=dtype)
     if lit.all():
         lz[...] = power(np.ascontiguousarray(np.broadcast_to(y, shape)),
@@ -741,7 +745,8 @@ class _Fast(Numerics):
                     return np.full_like(r, 1.0) if ww.reshape(-1)[0] == 0 else r
                 return np.where(ww == 0, np.float32(1.0), r)
 
-            lz = _lit_power(lx, ty, tw, power)
+            # float32 exp2/log2 cost little more than the gathering would: no compaction.
+            lz = _lit_power(lx, ty, tw, power, compact=False)
         return _ret(_widen(lx, lz.shape), scalar), _ret(lz, scalar)
 
 

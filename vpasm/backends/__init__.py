@@ -64,7 +64,9 @@ def canonical_nans(results: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
     i.e. with the chunking. A NaN's sign never changes a non-NaN result (comparisons, MIN/MAX,
     ARL treat every NaN alike), so canonicalising the outputs makes every run reproducible."""
     for out in results.values():
-        np.copyto(out, np.nan, where=np.isnan(out))
+        nans = np.isnan(out)
+        if nans.any():  # rare: skip the (slow, branchy) masked copy when there are none
+            np.copyto(out, np.nan, where=nans)
     return results
 
 

@@ -32,7 +32,10 @@ from ..ir import Program, RegFile, SrcReg
 from ..isa import NUM_PARAMS
 from . import RunInputs, canonical_nans, default_component
 
-DEFAULT_CHUNK = 16384  # vertices per chunk: ~30 live float32 buffers stay within L2/L3
+# Vertices per chunk (measured on the lecture program, 2-core x86-64): one thread is fastest
+# with chunks whose ~12 live buffers stay in L2/L3; several threads need longer NumPy calls,
+# or CPython's GIL hand-offs between short calls cost more than the second core gives.
+DEFAULT_CHUNK = {1: 65536, 2: 131072}
 
 
 @dataclass(frozen=True)
@@ -421,6 +424,9 @@ class _Linked:
             step()
         for o, c, src in self.stores:
             results[o][start:stop, c] = src
+        if plan.numerics.name == "fast":
+            # While the chunk is still in cache: see backends.canonical_nans.
+            canonical_nans({o: results[o][start:stop] for o in plan.results})
 
 
 def _into(dst: np.ndarray, fn: Callable[..., Any], args: tuple[Any, ...]) -> None:
@@ -481,10 +487,11 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
         results[o] = out
     if n == 0 or (not plan.ops and not plan.loads):
         return canonical_nans(results) if policy.name == "fast" else results
-    chunk = int(inputs.options.get("chunk", DEFAULT_CHUNK))  # type: ignore[call-overload]
+    threads = int(inputs.options.get("threads", min(2, os.cpu_count() or 1)))  # type: ignore[call-overload]
+    default = DEFAULT_CHUNK[1 if threads <= 1 else 2]
+    chunk = int(inputs.options.get("chunk", default))  # type: ignore[call-overload]
     chunk = max(1, min(chunk, n))
     starts = list(range(0, n, chunk))
-    threads = int(inputs.options.get("threads", os.cpu_count() or 1))  # type: ignore[call-overload]
     threads = max(1, min(threads, len(starts)))
 
     def worker(first: int) -> None:
@@ -507,4 +514,4 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
     else:
         with ThreadPoolExecutor(threads) as pool:
             list(pool.map(worker, range(threads)))
-    return canonical_nans(results) if policy.name == "fast" else results
+    return results

@@ -46,6 +46,10 @@ def write_atomic(path: str | Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+        # mkstemp makes the file private; give it the mode a plain open() would have.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -210,8 +214,14 @@ def _run_commands(sub: argparse._SubParsersAction) -> None:
     add_commands(sub)
 
 
+def _scene_commands(sub: argparse._SubParsersAction) -> None:
+    from .cli_scene import add_commands
+
+    add_commands(sub)
+
+
 # Sub-commands that live in their own modules.
-_EXTRA_COMMANDS: list = [_run_commands]
+_EXTRA_COMMANDS: list = [_run_commands, _scene_commands]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

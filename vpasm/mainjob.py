@@ -1,5 +1,7 @@
-"""The project's main job (``make run``): check every program in programs/, then run the
-lecture's lighting program over the lecture's sphere and write out/lecture_lighting.npz.
+"""The project's main job (``make run``): check every program in programs/; run the lecture's
+lighting program over the lecture's sphere and write out/lecture_lighting.npz; render the
+SphereShading picture to out/sphere_shading.png; print the lighting validation of the lecture
+program against the OpenGL lighting equation.
 
 The scene (documented in vpasm.lighting): the SphereShading sphere (tetrahedron subdivided
 6 times, 49152 vertices), a camera at (0, 0, 3) looking at the origin with a 45 degree
@@ -71,10 +73,17 @@ def lecture_lighting(out_dir: Path, depth: int = 6) -> dict[str, np.ndarray]:
 
 
 def main() -> int:
+    from .lighting import lecture_validation_summary
+    from .render import render_sphere_shading
+
     status = check_programs()
     print("lecture lighting program over the SphereShading sphere:")
     lecture_lighting(ROOT / "out")
-    return 1 if status else 0
+    print(render_sphere_shading(ROOT / "out" / "sphere_shading.png"))
+    print("lighting validation of the lecture program (examples/scenes/lecture.toml):")
+    summary = lecture_validation_summary()
+    print(summary)
+    return 1 if status or "FAIL" in summary else 0
 
 
 if __name__ == "__main__":

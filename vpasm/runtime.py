@@ -139,8 +139,10 @@ def prepare(program: ProgramLike, attributes: Mapping[int | str, Any] | None = N
             raise InputError(f"attribute v[{k}] has {count} vertices, expected {n}")
     if n < 0:
         raise InputError(f"vertex count {n} is negative")
-    used = usage(prog).attributes
-    attrs = {k: given.get(k, np.asarray([DEFAULT_ATTRIBUTE])) for k in used}
+    used = set(usage(prog).attributes)
+    if prog.position_invariant:
+        used.add(0)  # GL computes o[HPOS] from v[OPOS] itself (NV_vertex_program1_1 §2.14.B)
+    attrs = {k: given.get(k, np.asarray([DEFAULT_ATTRIBUTE])) for k in sorted(used)}
     wanted = tuple(dict.fromkeys(output_index(o) for o in outputs)) if outputs is not None \
         else tuple(sorted({i.dst.index for i in prog.instructions
                            if i.dst.file is RegFile.OUTPUT}))

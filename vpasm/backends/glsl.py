@@ -183,15 +183,16 @@ vec4 vp_log(float t) {
 """
 
 # §2.14.1.10.17: the power is clamped to +-(128 - 1/256) (s8.8), x and y at 0; the specular
-# term is EXP(w * LOG(y)) with EXP's and LOG's special values, and w = 0 gives 2^0 = 1 even for
-# y = 0 when 0 * (-Inf) = 0 is emulated.
+# term is EXP(w * LOG(y)) with EXP's and LOG's special values, and w = 0 gives 2^0 = 1 for
+# every y, 0 included: the spec's own note on LIT, which every policy keeps (even IEEE fast,
+# where 0 * -Inf is otherwise NaN).
 _HELPER_LIT = """\
 vec4 vp_lit(vec4 t) {
     float x = vp_pick1(t.x < 0.0, 0.0, t.x);
     float y = vp_pick1(t.y < 0.0, 0.0, t.y);
     float w = vp_pick1(t.w < -127.99609375, -127.99609375, t.w);
     w = vp_pick1(w > 127.99609375, 127.99609375, w);
-    float z = x > 0.0 ? vp_exp(vp_mul1(w, vp_log(y).z)).z : 0.0;
+    float z = x > 0.0 ? (w == 0.0 ? 1.0 : vp_exp(vp_mul1(w, vp_log(y).z)).z) : 0.0;
     return vec4(1.0, x, z, 1.0);
 }
 """

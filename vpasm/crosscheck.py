@@ -13,6 +13,7 @@ import numpy as np
 from .backends import RunInputs, get_executor
 from .ir import DstReg, Instruction, Program, RegFile, SrcReg
 from .isa import OUTPUT_INDEX, OUTPUT_NAMES
+from .printer import format_instruction
 from .runtime import ProgramLike, as_program, prepare
 from .tolerance import output_bounds
 
@@ -141,12 +142,9 @@ def crosscheck(program: ProgramLike, attributes: Mapping[int | str, Any] | None 
                             for k, a in inputs.attributes.items()}
         if worst[1] is not None and locate and not side.ok:
             side.parting = first_parting(inputs, worst[1])
-            worst_inputs = {f"v[{k}]": np.asarray(a[worst[1] if a.shape[0] > 1 else 0],
-                                                  dtype=np.float64).tolist()
-                            for k, a in inputs.attributes.items()}
         sides.append(side)
-    return CrossReport(name, prepare(prog, attributes, constants, outputs).n, sides,
-                       worst_inputs)
+    n_run = prepare(prog, attributes, constants, outputs).n if not policies else inputs.n
+    return CrossReport(name, n_run, sides, worst_inputs)
 
 
 def first_parting(inputs: RunInputs, vertex: int) -> str | None:
@@ -179,7 +177,6 @@ def first_parting(inputs: RunInputs, vertex: int) -> str | None:
             ours_t = ", ".join(f"{x:.9g}" for x in ours[0, mask])
             theirs_t = ", ".join(f"{x:.9g}" for x in theirs[0, mask])
             where = f"line {ins.span.line}: " if ins.span.line > 0 else ""
-            from .printer import format_instruction
             return (f"{where}{format_instruction(ins)} gives ({ours_t}) on simd, ({theirs_t}) "
                     "on gl")
     return ("no instruction's own result parts beyond its bound; the outputs differ where "

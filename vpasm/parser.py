@@ -17,7 +17,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 
 from .errors import Diagnostic
 from .ir import Comment, DstReg, Instruction, Program, RegFile, Span, SrcReg
-from .isa import ATTRIB_NAMES, COMPONENTS, OPCODES, OUTPUT_INDEX, OpClass, Version
+from .isa import ATTRIB_NAMES, COMPONENTS, OPCODES, OPTIONS, OUTPUT_INDEX, OpClass, Version
 
 _CLASS_MARKERS = {"@ARL@": OpClass.ARL, "@VECTOR@": OpClass.VECTOR, "@SCALAR@": OpClass.SCALAR,
                   "@BIN@": OpClass.BIN, "@TRI@": OpClass.TRI}
@@ -66,9 +66,6 @@ class _Positions:
         assert tok.start_pos is not None
         end = (last or tok).end_pos
         return self.span(tok.start_pos, end if end is not None else tok.start_pos)
-
-    def at_end(self) -> Span:
-        return self.span(len(self.source), len(self.source))
 
 
 def parse_raw(source: str | bytes, filename: str = "<program>"
@@ -247,9 +244,9 @@ class _Builder:
             self.error("option-not-allowed",
                        f"OPTION is a !!VP1.1 feature; this is a {self.version.value} program",
                        self.pos.token(keyword))
-        elif str(name) != "NV_position_invariant":
+        elif str(name) not in OPTIONS:
             self.error("unknown-option",
-                       f"unknown option {str(name)!r}; the only option is NV_position_invariant",
+                       f"unknown option {str(name)!r}; the only option is {OPTIONS[0]}",
                        self.pos.token(name))
         elif str(name) not in self.options:  # <optionSequence> may repeat an option
             self.options.append(str(name))

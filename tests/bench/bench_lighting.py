@@ -59,16 +59,33 @@ def test_lighting(benchmark, backend: str, numerics: str, threads: int, n: int) 
 
 
 _RSS = """
-import resource, sys, numpy as np
-sys.path.insert(0, {here!r})
-from bench_lighting import inputs
+import sys
+import numpy as np
+import vpasm
 from vpasm.backends import get_executor
-run = inputs({n}, {numerics!r}, threads=2)
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-out = get_executor("simd")(run)
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-nbytes = sum(a.nbytes for a in out.values())
-print(base, peak, nbytes)
+from vpasm.lighting import LectureLighting
+from vpasm.runtime import prepare
+
+def status(key):
+    for line in open("/proc/self/status"):
+        if line.startswith(key):
+            return int(line.split()[1]) * 1024
+
+rng = np.random.default_rng(0)
+pos = rng.standard_normal(({n}, 3), dtype=np.float32)
+pos /= np.linalg.norm(pos, axis=1, keepdims=True)
+nrm = pos.copy()
+run = prepare(vpasm.parse(open({program!r}).read()), {{"OPOS": pos, "NRML": nrm}},
+              LectureLighting().constants(), None, {numerics!r}, options={{"threads": 2}})
+execute = get_executor("simd")
+execute(prepare(run.program, {{"OPOS": pos[:1000], "NRML": nrm[:1000]}},
+                LectureLighting().constants(), None, {numerics!r}))  # imports, caches
+with open("/proc/self/clear_refs", "w") as f:
+    f.write("5")  # reset the peak (VmHWM) to the current RSS
+base = status("VmRSS:")
+out = execute(run)
+peak = status("VmHWM:")
+print(base, peak, sum(a.nbytes for a in out.values()), pos.nbytes + nrm.nbytes)
 """
 
 
@@ -77,18 +94,18 @@ def test_peak_memory_4e6(benchmark, numerics: str) -> None:  # type: ignore[no-u
     """Peak RSS of a fresh process before and after a 4e6-vertex run: the growth is the
     outputs plus the chunk buffers, not a copy of the inputs."""
     n = 4_000_000
-    code = _RSS.format(here=str(Path(__file__).parent), n=n, numerics=numerics)
+    program = str(Path(__file__).resolve().parents[2] / "programs" / "lecture_lighting.vp")
+    code = _RSS.format(n=n, numerics=numerics, program=program)
 
-    def measure() -> tuple[int, int, int]:
+    def measure() -> tuple[int, ...]:
         res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              check=True)
-        base, peak, out = (int(x) for x in res.stdout.split())
-        return base * 1024, peak * 1024, out
+        return tuple(int(x) for x in res.stdout.split())
 
-    base, peak, out = benchmark.pedantic(measure, rounds=1, iterations=1)
+    base, peak, out, inp = benchmark.pedantic(measure, rounds=1, iterations=1)
     extra = peak - base - out
-    benchmark.extra_info.update({"rss_before_mib": base / 2**20, "rss_after_mib": peak / 2**20,
-                                 "outputs_mib": out / 2**20, "extra_mib": extra / 2**20})
+    benchmark.extra_info.update({"rss_before_mib": base / 2**20, "peak_mib": peak / 2**20,
+                                 "inputs_mib": inp / 2**20, "outputs_mib": out / 2**20,
+                                 "extra_mib": extra / 2**20})
     print(json.dumps(benchmark.extra_info))
-    inputs_bytes = n * 3 * 4 * 2
-    assert extra < inputs_bytes / 4, "a run must not copy its inputs"
+    assert extra < inp / 4, "a run must not copy its inputs"

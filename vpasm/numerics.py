@@ -134,7 +134,8 @@ def _widen(x: Array, shape: tuple[int, ...]) -> Array:
 def _canon_nan(r: Array, where: Array | None = None) -> Array:
     """Replace (in place) every NaN of ``r`` by +NaN, or only where ``where`` says so."""
     mask = np.isnan(r) if where is None else where
-    np.copyto(r, CANONICAL_NAN.astype(r.dtype), where=mask)
+    if mask.any():  # NaNs are rare: skip NumPy's masked copy, which branches per element
+        np.copyto(r, CANONICAL_NAN.astype(r.dtype), where=mask)
     return r
 
 
@@ -285,6 +286,49 @@ def _lit_clamp(x: Array, y: Array, w: Array) -> tuple[Array, Array, Array]:
     x = _zero_where(x, x < 0)
     y = np.abs(_zero_where(y, y < 0))
     return x, y, w
+
+
+INT_POWER_MAX = 16  # LIT powers that are integers up to this size are multiplied out
+
+
+def _is_small_integer(k: float) -> bool:
+    return abs(k) <= INT_POWER_MAX and k == int(k)  # (a NaN fails the first test)
+
+
+def _int_power(y: Array, k: int) -> Array:
+    """y^k for an integer |k| <= INT_POWER_MAX by binary exponentiation in y's dtype: at most
+    eight rounded multiplies (and a division for k < 0), so a few ulps, and an order of
+    magnitude cheaper than pow/exp2/log2. A fixed sequence for each k: deterministic."""
+    result: Array | None = None
+    base, e = y, abs(k)
+    while e:
+        if e & 1:
+            result = base if result is None else result * base
+        e >>= 1
+        if e:
+            base = base * base
+    if result is None:
+        return np.ones_like(y)
+    return np.divide(y.dtype.type(1.0), result) if k < 0 else np.array(result)
+
+
+def _powers(y: Array, w: Array, general: Callable[[Array, Array], Array]) -> Array:
+    """LIT's power y^w element by element: multiplied out (`_int_power`) where w is an integer
+    of magnitude up to INT_POWER_MAX -- the shininess of nearly every lighting program --, else
+    ``general``. Which method an element gets depends on its own w only, so any chunking of
+    the vertices gives the same bits."""
+    if w.size == 1:
+        k = float(w.reshape(-1)[0])
+        if _is_small_integer(k):
+            return _int_power(y, int(k))
+        return general(y, w)
+    w = np.broadcast_to(w, y.shape)
+    integral = (w == np.round(w)) & (np.abs(w) <= INT_POWER_MAX)
+    out = np.asarray(general(y, w), dtype=y.dtype) if not integral.all() else np.empty_like(y)
+    for k in np.unique(w[integral]):
+        sel = w == k
+        out[sel] = _int_power(y[sel], int(k))
+    return out
 
 
 def _lit_power(lx: Array, y: Array, w: Array,
@@ -621,10 +665,12 @@ class _Spec(Numerics):
 
             def power(yy: Array, ww: Array) -> Array:
                 _, yy, ww = _lit_clamp(tx[:0], _ftz32(yy), _ftz32(ww))
-                return _rn32(np.power(yy.astype(np.float64), ww.astype(np.float64)))
+                return _rn32(_powers(yy.astype(np.float64), ww.astype(np.float64), np.power))
 
             lx = _zero_where(tx, tx < 0)
-            lz = _lit_power(lx, ty, tw, power)
+            # Gathering the lit vertices pays for itself only when the power is a real pow.
+            multiplied_out = tw.size == 1 and _is_small_integer(float(tw.reshape(-1)[0]))
+            lz = _lit_power(lx, ty, tw, power, compact=not multiplied_out)
             ly = _canon_nan(_widen(lx, lz.shape))
         return _ret(ly, scalar), _ret(lz, scalar)
 
@@ -736,14 +782,11 @@ class _Fast(Numerics):
             lx = _zero_where(tx, tx < 0)
 
             def power(yy: Array, ww: Array) -> Array:
-                # The spec's own formula, EXP(w * LOG(y)), on float32 exp2/log2 (NumPy's
-                # vectorised loops: a little faster than powf and as accurate as LIT needs);
-                # w = 0 gives 1 for every base, as §2.14.1.10.17 notes (0 * anything = 0).
+                # Integer powers multiplied out; others by the spec's own formula,
+                # EXP(w * LOG(y)), on float32 exp2/log2 (a little faster than powf and as
+                # accurate as LIT needs). w = 0 gives 1 for every base, as §2.14.1.10.17 notes.
                 _, yy, ww = _lit_clamp(lx[:0], yy, ww)
-                r = np.exp2(ww * np.log2(yy))
-                if ww.size == 1:
-                    return np.full_like(r, 1.0) if ww.reshape(-1)[0] == 0 else r
-                return np.where(ww == 0, np.float32(1.0), r)
+                return _powers(yy, ww, lambda b, e: np.exp2(e * np.log2(b)))
 
             # float32 exp2/log2 cost little more than the gathering would: no compaction.
             lz = _lit_power(lx, ty, tw, power, compact=False)

@@ -312,19 +312,22 @@ class _HardwareSpec:
     def mul(self, a: Any, b: Any, out: np.ndarray) -> np.ndarray:
         np.multiply(a, b, out=out)
         # §2.14.1.11: (+-)0 * x = +0 for every x, Inf and NaN included. (A zero constant
-        # factor never gets here: the compiler folds it.)
+        # factor never gets here: the compiler folds it.) Zero factors are the exception in
+        # real data, so the masked copy (slow per element) runs only when there is one.
         arrays = [x for x in (a, b) if np.ndim(x)]
         mask = self._mask(len(out))
         np.equal(arrays[0], 0, out=mask)
         if len(arrays) == 2:
             np.logical_or(mask, np.equal(arrays[1], 0), out=mask)
-        np.copyto(out, np.float32(0.0), where=mask)
+        if mask.any():
+            np.copyto(out, np.float32(0.0), where=mask)
         return out
 
     @staticmethod
     def canon(x: np.ndarray) -> np.ndarray:
-        """A copy of ``x`` with every NaN the canonical +NaN."""
-        return np.where(np.isnan(x), nm.CANONICAL_NAN, x)
+        """``x`` with every NaN the canonical +NaN (``x`` itself when it holds none)."""
+        nans = np.isnan(x)
+        return np.where(nans, nm.CANONICAL_NAN, x) if nans.any() else x
 
 
 HARDWARE_SPEC = _HardwareSpec()

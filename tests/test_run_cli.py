@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import vpasm
+from vpasm import check_finite, trace
 from vpasm.cli import main
-from vpasm.trace import check_finite, trace
 
 ROOT = Path(__file__).resolve().parent.parent
 LECTURE = ROOT / "programs" / "lecture_lighting.vp"

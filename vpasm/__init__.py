@@ -1,7 +1,8 @@
 """vpasm: assemble, check, run and cross-check NV_vertex_program vertex programs.
 
-Public API: ``parse``, ``check``, ``format`` (assembler); ``Program`` and the other IR types;
-``Diagnostic``, ``ProgramError``, ``VPError``.
+Public API: ``parse``, ``check``, ``format`` (assembler); ``run``, ``run_state_program``,
+``trace``, ``check_finite`` (simulator); ``track_matrix``, ``look_at``, ``perspective``,
+``ortho``; ``Program`` and the other IR types; ``Diagnostic``, ``ProgramError``, ``VPError``.
 """
 
 from __future__ import annotations
@@ -59,6 +60,8 @@ def format(program: Program | str, comments: bool = True) -> str:  # noqa: A001 
 
 
 from .runtime import run, run_state_program  # noqa: E402 - after the assembler API
+from .tracing import check_finite, trace  # noqa: E402
 from .transforms import look_at, ortho, perspective, track_matrix  # noqa: E402
 
-__all__ += ["look_at", "ortho", "perspective", "run", "run_state_program", "track_matrix"]
+__all__ += ["check_finite", "look_at", "ortho", "perspective", "run", "run_state_program",
+            "trace", "track_matrix"]

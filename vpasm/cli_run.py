@@ -16,7 +16,7 @@ from rich.table import Table
 from . import parse
 from .errors import InputError
 from .runtime import attribute_index, run
-from .trace import check_finite, trace
+from .tracing import check_finite, trace
 
 _CONST = re.compile(r"^\s*(?:c\[\s*(\d+)\s*\]|(\d+))\s*=\s*(.+)$")
 

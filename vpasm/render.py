@@ -90,10 +90,9 @@ class DrawItem:
 def _gl() -> tuple[Any, threading.RLock]:
     """The GL backend's headless context and its lock: one context per process, so that the
     vertex stage on ``gl`` and the rasterizer never fight over which context is current."""
-    from .backends import glsl
+    from .backends.glsl import shared_context
 
-    with glsl._LOCK:
-        return glsl._context(), glsl._LOCK
+    return shared_context()
 
 
 _PROGRAMS: dict[tuple[int, str], Any] = {}

@@ -566,6 +566,14 @@ _PROGRAM_CACHE_SIZE = 32
 _GLSL_LINE = re.compile(r"\b\d+:(\d+)\(\d+\):\s*(error|warning)?:?\s*(.*)")
 
 
+def shared_context() -> tuple[Any, threading.RLock]:
+    """The process's one headless GL context and the lock every user of it must hold (the
+    rasterizer in vpasm.render shares it with this backend, so that no two contexts fight over
+    which one is current)."""
+    with _LOCK:
+        return _context(), _LOCK
+
+
 def _context() -> Any:
     """The one cached standalone context (surfaceless EGL) and its 1x1 framebuffer."""
     import moderngl

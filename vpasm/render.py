@@ -17,7 +17,6 @@ Public: `rasterize` (draw arrays you give), `render_scene`, `compare_backends`, 
 from __future__ import annotations
 
 import io
-import os
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -327,7 +326,6 @@ def write_png(path: str | Path, image: Image) -> Path:
     buf = io.BytesIO()
     PILImage.fromarray(np.ascontiguousarray(image, dtype=np.uint8)).save(buf, format="PNG")
     write_atomic(p, buf.getvalue())
-    os.chmod(p, 0o644)  # the temporary file was private (mkstemp); a picture is for sharing
     return p
 
 

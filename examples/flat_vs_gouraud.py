@@ -14,9 +14,7 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from vpasm.render import label, render_scene, side_by_side, write_png
+from vpasm.render import grid, label, render_scene, write_png
 from vpasm.scene import SCENES, scene_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -56,11 +54,11 @@ def main(argv: list[str]) -> int:
             triangles = scene.objects[0].mesh.triangle_count
             image = render_scene(scene).image
             panels.append(label(image, f"depth {depth} ({triangles} triangles), {shading}"))
-        rows.append(side_by_side(panels, gap=4, fill=40))
-    grid = np.concatenate([rows[0], np.full((4, rows[0].shape[1], 3), 40, np.uint8), rows[1]])
+        rows.append(panels)
+    picture = grid(rows, gap=4, fill=40)
     target = output_dir(argv) / "flat_vs_gouraud.png"
-    write_png(target, grid)
-    print(f"wrote {target} ({grid.shape[1]}x{grid.shape[0]})")
+    write_png(target, picture)
+    print(f"wrote {target} ({picture.shape[1]}x{picture.shape[0]})")
     return 0
 
 

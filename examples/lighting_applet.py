@@ -16,10 +16,8 @@ import sys
 import tomllib
 from pathlib import Path
 
-import numpy as np
-
 from vpasm.lighting import validate_lighting
-from vpasm.render import label, render_scene, side_by_side, write_png
+from vpasm.render import grid, label, render_scene, write_png
 from vpasm.scene import SCENES, scene_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -55,13 +53,10 @@ def main(argv: list[str]) -> int:
               f"{'pass' if report.passed else 'FAIL'}")
         assert report.passed, report.summary()
         images.append(label(render_scene(scene).image, title))
-    gap = 4
-    top = side_by_side(images[:2], gap=gap, fill=40)
-    bottom = side_by_side(images[2:], gap=gap, fill=40)
-    grid = np.concatenate([top, np.full((gap, top.shape[1], 3), 40, np.uint8), bottom])
+    picture = grid([images[:2], images[2:]], gap=4, fill=40)
     target = output_dir(argv) / "lighting_applet.png"
-    write_png(target, grid)
-    print(f"wrote {target} ({grid.shape[1]}x{grid.shape[0]})")
+    write_png(target, picture)
+    print(f"wrote {target} ({picture.shape[1]}x{picture.shape[0]})")
     return 0
 
 

@@ -296,6 +296,20 @@ def side_by_side(images: Sequence[Image], gap: int = 0, fill: int = 255) -> Imag
     return np.concatenate(parts, axis=1)
 
 
+def grid(rows: Sequence[Sequence[Image]], gap: int = 0, fill: int = 255) -> Image:
+    """Rows of images (each row `side_by_side`), stacked top to bottom with ``gap`` between
+    them; rows of unequal width are padded on the right with ``fill``."""
+    lines = [side_by_side(row, gap=gap, fill=fill) for row in rows]
+    width = max(line.shape[1] for line in lines)
+    parts = []
+    for k, line in enumerate(lines):
+        pad = np.full((line.shape[0], width - line.shape[1], 3), fill, dtype=np.uint8)
+        parts.append(np.concatenate([line, pad], axis=1) if pad.size else line)
+        if gap and k < len(lines) - 1:
+            parts.append(np.full((gap, width, 3), fill, dtype=np.uint8))
+    return np.concatenate(parts)
+
+
 def label(image: Image, text: str, color: tuple[int, int, int] = (255, 255, 255),
           size: int = 16) -> Image:
     """The image with ``text`` written at its top left."""

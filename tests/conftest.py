@@ -11,7 +11,9 @@ from hypothesis import HealthCheck, settings
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-settings.register_profile("ci", max_examples=150, deadline=None,
+# CI explores a fixed, larger sample (derandomized: a landing is judged on reproducible
+# examples); a developer's runs draw new examples every time and keep exploring.
+settings.register_profile("ci", max_examples=150, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.register_profile("dev", max_examples=60, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])

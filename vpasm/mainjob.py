@@ -20,6 +20,7 @@ import numpy as np
 
 from . import check, parse, run
 from .cli import write_atomic
+from .errors import VPError
 from .lighting import LectureLighting
 from .meshes import tetra_sphere
 
@@ -79,7 +80,11 @@ def main() -> int:
     status = check_programs()
     print("lecture lighting program over the SphereShading sphere:")
     lecture_lighting(ROOT / "out")
-    print(render_sphere_shading(ROOT / "out" / "sphere_shading.png"))
+    try:
+        print(render_sphere_shading(ROOT / "out" / "sphere_shading.png"))
+    except VPError as exc:  # no OpenGL here: say so, do the rest
+        print(f"could not render out/sphere_shading.png: {exc}")
+        status = 1
     print("lighting validation of the lecture program (examples/scenes/lecture.toml):")
     summary = lecture_validation_summary()
     print(summary)

@@ -142,14 +142,13 @@ assert set(SEMANTICS) | {"ARL"} == set(OPCODES), "every opcode needs a definitio
 
 @dataclass
 class Step:
-    """What one instruction did, for tracing: operands after swizzle and negation, the full
-    result before masking, and the registers it changed."""
+    """What one instruction did, for tracing: operands after swizzle and negation and the full
+    result before masking (vpasm.tracing works out which registers changed)."""
 
     index: int
     instruction: Instruction
     operands: list[Vec]
     result: Vec | Any
-    changed: dict[str, np.ndarray]
 
 
 class Machine:
@@ -194,21 +193,21 @@ class Machine:
             # §2.14.1.10.1: A0.x = floor(t.x); ARL and EXP share one floor (§2.14.1.11).
             self.a0 = np.asarray(np.broadcast_to(self.numerics.arl(operands[0].x), (self.n,)),
                                  dtype=np.int32)
-            return Step(index, ins, operands, self.a0, {"A0.x": self.a0.copy()})
+            return Step(index, ins, operands, self.a0)
         result = SEMANTICS[ins.opcode](self.numerics, *operands)
         if dst.file is RegFile.TEMP:
-            reg, name = self.temps[dst.index], f"R{dst.index}"
+            reg = self.temps[dst.index]
         elif dst.file is RegFile.OUTPUT:
-            reg, name = self.outputs[dst.index], dst.register_text()
+            reg = self.outputs[dst.index]
         else:  # a vertex state program writing c[] (§2.14.4)
-            reg, name = self.constants[dst.index], f"c[{dst.index}]"
+            reg = self.constants[dst.index]
         for c in dst.mask_indices:
             value = np.broadcast_to(result[c], reg[c].shape) if reg.ndim > 1 else result[c]
             if reg.ndim > 1:
                 reg[c] = value
             else:
                 reg[c] = np.asarray(value).reshape(-1)[0]
-        return Step(index, ins, operands, result, {name: np.array(reg)})
+        return Step(index, ins, operands, result)
 
     def run(self, trace: Callable[[Step], None] | None = None) -> None:
         with nm.quiet():

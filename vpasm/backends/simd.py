@@ -476,8 +476,9 @@ def compiled(inputs: RunInputs) -> Plan:
 
 def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
     """Run ``inputs.program`` over every vertex; see vpasm.backends.RunInputs. Options:
-    ``chunk`` (vertices per chunk) and ``threads`` (default: one per CPU, at most 2 chunks
-    each)."""
+    ``threads`` (default: the CPUs, at most 2), ``chunk`` (vertices per chunk; default by
+    thread count, DEFAULT_CHUNK) and ``hardware_rounding`` (spec on the CPU's round-toward-zero
+    mode where available; default on)."""
     policy = nm.get(inputs.numerics)
     plan = compiled(inputs)
     n = inputs.n

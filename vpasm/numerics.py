@@ -295,21 +295,40 @@ def _is_small_integer(k: float) -> bool:
     return abs(k) <= INT_POWER_MAX and k == int(k)  # (a NaN fails the first test)
 
 
-def _int_power(y: Array, k: int) -> Array:
-    """y^k for an integer |k| <= INT_POWER_MAX by binary exponentiation in y's dtype: at most
-    eight rounded multiplies (and a division for k < 0), so a few ulps, and an order of
-    magnitude cheaper than pow/exp2/log2. A fixed sequence for each k: deterministic."""
-    result: Array | None = None
-    base, e = y, abs(k)
+def int_power_steps(k: int) -> tuple[list[tuple[int, int]], int]:
+    """The multiplies of y^|k| by binary exponentiation, as data: value 0 is y, step j (from 1)
+    is ``value[a] * value[b]`` for the j-th pair, and the second item is the index of the
+    result (-1 for k = 0: the result is 1). At most eight steps for |k| <= INT_POWER_MAX. Every
+    executor that multiplies a LIT power out follows these steps, so they agree to the bit."""
+    steps: list[tuple[int, int]] = []
+    result, base, e = -1, 0, abs(k)
     while e:
         if e & 1:
-            result = base if result is None else result * base
+            if result < 0:
+                result = base
+            else:
+                steps.append((result, base))
+                result = len(steps)
         e >>= 1
         if e:
-            base = base * base
-    if result is None:
+            steps.append((base, base))
+            base = len(steps)
+    return steps, result
+
+
+def _int_power(y: Array, k: int) -> Array:
+    """y^k for an integer |k| <= INT_POWER_MAX by binary exponentiation in y's dtype
+    (`int_power_steps`): at most eight rounded multiplies (and a division for k < 0), so a few
+    ulps, and an order of magnitude cheaper than pow/exp2/log2. A fixed sequence for each k:
+    deterministic."""
+    steps, result = int_power_steps(k)
+    if result < 0:
         return np.ones_like(y)
-    return np.divide(y.dtype.type(1.0), result) if k < 0 else np.array(result)
+    values = [y]
+    for a, b in steps:
+        values.append(values[a] * values[b])
+    r = values[result]
+    return np.divide(y.dtype.type(1.0), r) if k < 0 else np.array(r)
 
 
 def _powers(y: Array, w: Array, general: Callable[[Array, Array], Array]) -> Array:

@@ -25,8 +25,10 @@ MASKS = [m for m in ("x", "y", "xy", "z", "xz", "yz", "xyz", "w", "xw", "yw", "x
 
 @st.composite
 def instructions(draw: st.DrawFn, version: Version, position_invariant: bool,
-                 max_temp: int = NUM_TEMPS - 1) -> Instruction:
-    names = [o.name for o in OPCODES.values() if version is Version.VP11 or not o.vp11]
+                 max_temp: int = NUM_TEMPS - 1, exclude: frozenset[str] = frozenset()
+                 ) -> Instruction:
+    names = [o.name for o in OPCODES.values() if (version is Version.VP11 or not o.vp11)
+             and o.name not in exclude]
     info = OPCODES[draw(st.sampled_from(names))]
     vsp = version is Version.VSP10
     if info.cls is OpClass.ARL:
@@ -69,11 +71,13 @@ def instructions(draw: st.DrawFn, version: Version, position_invariant: bool,
 
 @st.composite
 def programs(draw: st.DrawFn, versions: tuple[Version, ...] = tuple(Version),
-             max_instructions: int = 24, max_temp: int = NUM_TEMPS - 1) -> Program:
-    """A valid program: every rule of validate.py holds by construction."""
+             max_instructions: int = 24, max_temp: int = NUM_TEMPS - 1,
+             exclude: frozenset[str] = frozenset()) -> Program:
+    """A valid program: every rule of validate.py holds by construction. ``exclude`` names
+    opcodes not to draw."""
     version = draw(st.sampled_from(versions))
     pi = version is Version.VP11 and draw(st.booleans())
-    body = draw(st.lists(instructions(version, pi, max_temp), min_size=1,
+    body = draw(st.lists(instructions(version, pi, max_temp, exclude), min_size=1,
                          max_size=max_instructions))
     if version is Version.VSP10:
         if not any(i.dst.file is RegFile.PARAM for i in body):

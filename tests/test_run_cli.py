@@ -44,6 +44,21 @@ def test_run_writes_npz_atomically(arrays: dict[str, Path], tmp_path: Path) -> N
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.npz")]
 
 
+@pytest.mark.parametrize("jit", ["always", "never"])
+def test_run_jit_choice_gives_the_same_bits(arrays: dict[str, Path], tmp_path: Path,
+                                            jit: str) -> None:
+    out = tmp_path / f"{jit}.npz"
+    argv = ["run", str(LECTURE), "--attr", f"OPOS={arrays['pos']}", "--attr",
+            f"NRML={arrays['nrm']}", "--const", "c[38]=4", "--out", str(out), "--numerics",
+            "fast", "--jit", jit]
+    assert main(argv) == 0
+    direct = vpasm.run(LECTURE.read_text(), {"OPOS": np.load(arrays["pos"]),
+                                             "NRML": np.load(arrays["nrm"])},
+                       {38: (4, 0, 0, 0)}, numerics="fast", backend="reference")
+    for name in ("HPOS", "COL0"):
+        assert np.array_equal(np.load(out)[name].view(np.uint32), direct[name].view(np.uint32))
+
+
 @pytest.mark.parametrize(("extra", "message"), [
     (["--attr", "NRML=SHORT"], "different vertex counts"),
     (["--attr", "NRML=WIDE"], "k = 1..4"),

@@ -100,6 +100,8 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
     options: dict[str, Any] = {}
     if args.threads:
         options["threads"] = args.threads
+    if args.jit:
+        options["jit"] = args.jit
     if args.out and Path(args.out).suffix != ".npz":
         raise InputError(f"--out {args.out!r}: the output is an .npz archive")
     if args.out and not Path(args.out).resolve().parent.is_dir():
@@ -192,6 +194,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--vertices", type=int, metavar="N",
                    help="vertex count when every attribute is a single value")
     r.add_argument("--threads", type=int, metavar="T")
+    r.add_argument("--jit", choices=("auto", "always", "never"),
+                   help="simd under fast: the compiled kernel tier (default auto: once a "
+                        "program is hot; always pays numba's compile on the first run)")
     r.add_argument("--check-finite", action="store_true",
                    help="count Inf/NaN outputs and trace the first one (exit 1 if any)")
     r.set_defaults(func=cmd_run)

@@ -10,12 +10,18 @@ all constants are folded at compile time. The plan then runs over cache-sized ch
 into preallocated buffers (``out=``), on several threads (NumPy releases the GIL inside its
 loops). Every arithmetic step goes through the same numerics policy as the reference executor,
 in the same order, so the two agree to the bit.
+
+Under ``fast`` a hot plan (or every plan, with ``jit="always"``) instead runs on the fused tier
+(`vpasm.backends.fused`): the same plan lowered to one compiled loop over the vertices, with
+the same bits and about three times the speed, since the values stay in registers and each
+thread runs its share of the vertices without the GIL.
 """
 
 from __future__ import annotations
 
 import os
 import threading
+import warnings
 from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -28,6 +34,7 @@ import numpy as np
 from .. import fpenv
 from .. import numerics as nm
 from ..analysis import live_masks, needed_slots
+from ..errors import InputError
 from ..ir import Program, RegFile, SrcReg
 from ..isa import NUM_PARAMS
 from . import RunInputs, canonical_nans, default_component
@@ -88,6 +95,8 @@ class Plan:
     int_bufs: set[int] = field(default_factory=set)  # buffers holding A0 (int32)
     condition_loads: bool = False  # spec: flush denormal inputs as they are loaded
     hardware: bool = False  # spec's add/mul on the CPU's round-toward-zero mode (fpenv)
+    vertices_run: int = 0  # vertices this plan has run on the NumPy tier (see execute)
+    fused: Any = None  # fused.Lowered, False when not lowerable, None before lowering
 
 
 class Compiler:
@@ -474,15 +483,61 @@ def compiled(inputs: RunInputs) -> Plan:
     return plan
 
 
+# The fused tier's kernel takes a fraction of a second to compile (less from numba's disk
+# cache), the NumPy plan none: under jit="auto" a plan moves to the kernel once it has run this
+# many vertices (about half a second of NumPy work), so one-off and small runs never wait for
+# a compiler and a program run frame after frame, or over a large mesh, soon runs fused.
+HOT_VERTICES = 1 << 24
+_JIT_CHOICES = {"auto": "auto", "always": "always", "never": "never", True: "always",
+                False: "never"}
+
+
+def _tier(plan: Plan, inputs: RunInputs) -> Any:
+    """The fused kernel to run ``inputs`` on (a `fused.Lowered`), or None for the NumPy plan."""
+    jit = inputs.options.get("jit", "auto")
+    choice = _JIT_CHOICES.get(jit) if isinstance(jit, str | bool) else None  # type: ignore[call-overload]
+    if choice is None:
+        raise InputError(f"jit must be 'auto', 'always' or 'never' (or a bool), not {jit!r}")
+    if choice == "never" or plan.fused is False:
+        return None
+    if choice == "auto":
+        with _PLANS_LOCK:
+            plan.vertices_run += inputs.n
+            if plan.vertices_run < HOT_VERTICES:
+                return None
+    from . import fused
+
+    if plan.fused is None:
+        plan.fused = (fused.available() and fused.lower(plan, inputs)) or False
+    return plan.fused or None
+
+
 def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
     """Run ``inputs.program`` over every vertex; see vpasm.backends.RunInputs. Options:
     ``threads`` (default: the CPUs, at most 2), ``chunk`` (vertices per chunk; default by
-    thread count, DEFAULT_CHUNK) and ``hardware_rounding`` (spec on the CPU's round-toward-zero
-    mode where available; default on)."""
+    thread count, DEFAULT_CHUNK), ``hardware_rounding`` (spec on the CPU's round-toward-zero
+    mode where available; default on) and ``jit`` (the fused tier, `vpasm.backends.fused`:
+    ``"auto"``, the default, once the plan is hot (HOT_VERTICES); ``"always"`` or True
+    whenever the plan lowers; ``"never"`` or False). Every tier gives the same bits."""
     policy = nm.get(inputs.numerics)
     plan = compiled(inputs)
     n = inputs.n
-    results: dict[int, np.ndarray] = {}
+    threads = int(inputs.options.get("threads", min(2, os.cpu_count() or 1)))  # type: ignore[call-overload]
+    lowered = _tier(plan, inputs) if n else None
+    results: dict[int, np.ndarray]
+    if lowered is not None:
+        from . import fused
+
+        results = {o: np.empty((n, 4), dtype=policy.dtype) for o in plan.results}
+        try:
+            fused.execute(lowered, inputs, results, threads)  # writes every column
+            return results
+        except Exception as e:  # the NumPy plan gives the same bits: run it instead
+            plan.fused = False
+            warnings.warn(f"the fused kernel failed ({type(e).__name__}: {e}); this plan "
+                          "runs on the NumPy tier from now on", fused.KernelWarning,
+                          stacklevel=2)
+    results = {}
     for o, vals in plan.results.items():
         out = np.empty((n, 4), dtype=policy.dtype)
         for c, v in enumerate(vals):
@@ -491,7 +546,6 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
         results[o] = out
     if n == 0 or (not plan.ops and not plan.loads):
         return canonical_nans(results) if policy.name == "fast" else results
-    threads = int(inputs.options.get("threads", min(2, os.cpu_count() or 1)))  # type: ignore[call-overload]
     default = DEFAULT_CHUNK[1 if threads <= 1 else 2]
     chunk = int(inputs.options.get("chunk", default))  # type: ignore[call-overload]
     chunk = max(1, min(chunk, n))

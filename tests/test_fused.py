@@ -1,0 +1,242 @@
+"""The SIMD executor's fused tier (vpasm.backends.fused): the same bits as the reference and
+the NumPy plan under ``fast``, what it lowers and what it leaves to NumPy, its threads, its
+tiering (jit="auto") and its disk cache."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, note, settings
+from hypothesis import strategies as st
+from strategies import programs
+from test_conformance import RUN, attribute, floats, policies_of, source
+from test_executors import assert_same_bits, random_inputs
+
+import vpasm
+from vpasm.backends import fused, simd
+from vpasm.errors import InputError
+from vpasm.isa import Version
+from vpasm.lighting import LectureLighting
+from vpasm.meshes import tetra_sphere
+from vpasm.runtime import prepare
+
+ROOT = Path(__file__).resolve().parent.parent
+PROGRAMS = ROOT / "programs"
+LECTURE = (PROGRAMS / "lecture_lighting.vp").read_text()
+#: What the fused tier leaves to the NumPy plan (see vpasm.backends.fused).
+NOT_LOWERED = ("EXP", "LOG", "LIT")
+
+
+def lowered(program: vpasm.Program | str, attrs: dict, consts: object,
+            outputs: object = None) -> fused.Lowered | None:
+    inputs = prepare(program, attrs, consts, outputs, "fast")
+    return fused.lower(simd.compiled(inputs), inputs)
+
+
+def sphere(n: int) -> dict[str, np.ndarray]:
+    s = tetra_sphere(7)
+    return {"OPOS": np.resize(s.positions, (n, 3)), "NRML": np.resize(s.normals, (n, 3))}
+
+
+@settings(max_examples=40, deadline=None)
+@given(programs(versions=(Version.VP10, Version.VP11), exclude=frozenset({"EXP", "LOG"})),
+       st.integers(0, 2**32 - 1), st.booleans())
+def test_fused_agrees_with_reference_to_the_bit(program: vpasm.Program, seed: int,
+                                                extremes: bool) -> None:
+    note(vpasm.format(program))
+    rng = np.random.default_rng(seed)
+    attrs, consts = random_inputs(rng, 37, extremes)
+    assume(lowered(program, attrs, consts) is not None)  # (a LIT with a per-vertex power)
+    ref = vpasm.run(program, attrs, consts, numerics="fast", backend="reference")
+    got = vpasm.run(program, attrs, consts, numerics="fast", backend="simd", jit="always")
+    assert_same_bits(ref, got)
+
+
+def test_lecture_program_on_two_threads_matches_both_other_tiers() -> None:
+    attrs, consts = sphere(100_003), LectureLighting().constants()
+    assert lowered(LECTURE, attrs, consts) is not None
+    runs = {jit: vpasm.run(LECTURE, attrs, consts, numerics="fast", threads=2, jit=jit)
+            for jit in ("always", "never")}
+    assert_same_bits(runs["always"], runs["never"])
+    small = {k: v[:1000] for k, v in attrs.items()}
+    ref = vpasm.run(LECTURE, small, consts, numerics="fast", backend="reference")
+    assert_same_bits(ref, {k: v[:1000] for k, v in runs["always"].items()})
+
+
+VERTEX_PROGRAMS = [p for p in sorted(PROGRAMS.glob("*.vp"))
+                   if not p.read_text().startswith("!!VSP")]  # (state programs run once)
+
+
+@pytest.mark.parametrize("path", VERTEX_PROGRAMS, ids=lambda p: p.stem)
+def test_every_program_lowers_unless_it_needs_numpy(path: Path) -> None:
+    program = vpasm.parse(path.read_text())
+    rng = np.random.default_rng(3)
+    attrs, consts = random_inputs(rng, 64, True)
+    consts[38] = (5.0, 0.0, 0.0, 0.0)  # an integer specular power, as lighting programs use
+    uses = {i.opcode for i in program.instructions}
+    kernel = lowered(program, attrs, consts)
+    if kernel is None:
+        assert uses & set(NOT_LOWERED), f"{path.name} has no EXP/LOG/LIT, yet did not lower"
+        return
+    ref = vpasm.run(program, attrs, consts, numerics="fast", backend="reference")
+    assert_same_bits(ref, vpasm.run(program, attrs, consts, numerics="fast", jit="always"))
+
+
+def test_conformance_vectors_that_do_not_lower_all_need_numpy() -> None:
+    """Every fast conformance vector runs fused (test_conformance's simd_fused) unless its
+    program uses what the kernel leaves to NumPy."""
+    count = 0
+    for v in RUN:
+        if "fast" not in policies_of(v):
+            continue
+        attrs = {int(k): attribute(x) for k, x in v.get("attributes", {}).items()}
+        consts = {int(k): floats(x) for k, x in v.get("constants", {}).items()}
+        inputs = prepare(source(v), attrs, consts, list(v["expect"]), "fast")
+        plan = simd.compiled(inputs)
+        if not plan.ops and not plan.loads:
+            continue  # folded to constants: nothing to run
+        if fused.lower(plan, inputs) is not None:
+            count += 1
+            continue
+        ops = {op.name for op in plan.ops}
+        assert ops & set(NOT_LOWERED), f"{v['id']}: not lowered, steps {sorted(ops)}"
+    assert count > 300, f"only {count} vectors lowered"
+
+
+def test_products_are_rounded_before_the_add() -> None:
+    """No contraction into a fused multiply-add: (1 + 2^-12)^2 rounds to 1 + 2^-11 (a tie, to
+    even) before -1 is added, giving 2^-11; an FMA would give 2^-11 + 2^-24."""
+    x = np.float32(1 + 2.0**-12)
+    attrs = {"OPOS": np.full((20_000, 4), x, dtype=np.float32)}
+    program = "!!VP1.0\nMAD o[HPOS], v[OPOS], v[OPOS], c[0];\nEND\n"
+    consts = {0: (-1.0, -1.0, -1.0, -1.0)}
+    assert lowered(program, attrs, consts) is not None
+    out = vpasm.run(program, attrs, consts, numerics="fast", jit="always")["HPOS"]
+    assert (out == np.float32(2.0**-11)).all()
+
+
+def test_plans_with_exp_log_or_a_per_vertex_power_keep_numpy() -> None:
+    attrs = {"OPOS": np.ones((8, 4), np.float32), 3: np.full((8, 4), 2.5, np.float32)}
+    assert lowered("!!VP1.0\nEXP o[HPOS], v[3].x;\nEND\n", attrs, None) is None
+    assert lowered("!!VP1.0\nLIT o[HPOS], v[3];\nEND\n", attrs, None) is None
+    # A constant integer power is multiplied out; a constant non-integer one needs exp2/log2
+    # unless the base is constant too.
+    lit = "!!VP1.0\nMOV R0, v[3];\nMOV R0.w, c[1].x;\nLIT o[HPOS], R0;\nEND\n"
+    assert lowered(lit, attrs, {1: (12.0, 0, 0, 0)}) is not None
+    assert lowered(lit, attrs, {1: (12.5, 0, 0, 0)}) is None
+    const_base = "!!VP1.0\nMOV R0, c[1];\nMOV R0.x, v[3].x;\nLIT o[HPOS], R0;\nEND\n"
+    kernel = lowered(const_base, attrs, {1: (1.0, 0.5, 0, 12.5)})
+    assert kernel is not None
+    ref = vpasm.run(const_base, attrs, {1: (1.0, 0.5, 0, 12.5)}, numerics="fast",
+                    backend="reference")
+    got = vpasm.run(const_base, attrs, {1: (1.0, 0.5, 0, 12.5)}, numerics="fast",
+                    jit="always")
+    assert_same_bits(ref, got)
+
+
+def test_spec_and_exact_keep_the_numpy_plan() -> None:
+    attrs, consts = sphere(64), LectureLighting().constants()
+    for policy in ("spec", "exact"):
+        inputs = prepare(LECTURE, attrs, consts, None, policy)
+        assert fused.lower(simd.compiled(inputs), inputs) is None
+
+
+def test_float64_and_strided_attributes_give_the_same_bits() -> None:
+    attrs, consts = sphere(5000), LectureLighting().constants()
+    base = vpasm.run(LECTURE, attrs, consts, numerics="fast", jit="never")
+    wide = {k: np.asarray(v, dtype=np.float64) * (1 + 1e-9) for k, v in attrs.items()}
+    padded = {k: np.pad(v, ((0, 0), (0, 3)))[:, :3] for k, v in wide.items()}  # strided views
+    assert not padded["OPOS"].flags.c_contiguous
+    for data in (wide, padded):
+        assert_same_bits(vpasm.run(LECTURE, data, consts, numerics="fast", jit="never"),
+                         vpasm.run(LECTURE, data, consts, numerics="fast", jit="always"))
+    assert_same_bits(base, vpasm.run(LECTURE, attrs, consts, numerics="fast", jit="always"))
+
+
+def test_auto_moves_a_hot_plan_to_the_kernel(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(simd, "HOT_VERTICES", 3000)
+    attrs, consts = sphere(1000), LectureLighting().constants()
+    consts[38, 0] = 7.0  # a plan of its own (not one another test made hot)
+    inputs = prepare(LECTURE, attrs, consts, None, "fast")
+    plan = simd.compiled(inputs)
+    results = []
+    for _ in range(4):
+        results.append(simd.execute(inputs))
+        results[-1] = {k: v.copy() for k, v in results[-1].items()}
+        if len(results) < 3:
+            assert plan.fused is None, "went fused before the plan was hot"
+    assert isinstance(plan.fused, fused.Lowered)
+    for r in results[1:]:
+        assert_same_bits({str(k): v for k, v in results[0].items()},
+                         {str(k): v for k, v in r.items()})
+
+
+def test_a_bad_jit_option_is_a_clear_error() -> None:
+    with pytest.raises(InputError, match="jit must be"):
+        vpasm.run(LECTURE, sphere(4), LectureLighting().constants(), numerics="fast",
+                  jit="sometimes")
+
+
+def test_without_numba_the_numpy_plan_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(fused, "available", lambda: False)
+    attrs, consts = sphere(300), LectureLighting().constants()
+    consts[38, 0] = 3.0
+    inputs = prepare(LECTURE, attrs, consts, None, "fast", options={"jit": "always"})
+    out = simd.execute(inputs)
+    assert simd.compiled(inputs).fused is False
+    ref = vpasm.run(LECTURE, attrs, consts, numerics="fast", backend="reference")
+    assert_same_bits(ref, {"HPOS": out[0], "COL0": out[1]})
+
+
+_CACHE_PROBE = """
+import json, sys
+import numpy as np
+import vpasm
+from vpasm.backends import fused, simd
+from vpasm.runtime import prepare
+src = open(sys.argv[1]).read()
+attrs = {"OPOS": np.linspace(-1, 1, 3000, dtype=np.float32).reshape(1000, 3),
+         "NRML": np.ones((1000, 3), np.float32)}
+inputs = prepare(src, attrs, {0: (1, 2, 3, 4), 38: (5, 0, 0, 0)}, None, "fast",
+                 options={"jit": "always"})
+out = simd.execute(inputs)
+fn = fused.kernel(simd.compiled(inputs).fused)
+print(json.dumps({"hits": sum(fn.stats.cache_hits.values()),
+                  "misses": sum(fn.stats.cache_misses.values()),
+                  "sum": float(np.nansum(out[1], dtype=np.float64))}))
+"""
+
+
+def test_kernels_are_cached_on_disk_between_processes(tmp_path: Path) -> None:
+    env = {**os.environ, "VPASM_CACHE_DIR": str(tmp_path)}
+    runs = []
+    for _ in range(2):
+        done = subprocess.run([sys.executable, "-c", _CACHE_PROBE, str(PROGRAMS /
+                               "lecture_lighting.vp")], env=env, capture_output=True,
+                              text=True, check=True, cwd=ROOT)
+        runs.append(json.loads(done.stdout))
+    assert runs[0]["misses"] >= 1 and runs[0]["hits"] == 0
+    assert runs[1]["hits"] >= 1 and runs[1]["misses"] == 0
+    assert runs[0]["sum"] == runs[1]["sum"]
+    assert list((tmp_path / "kernels").glob("vpasm_kernel_*.py"))
+
+
+def test_an_unusable_cache_folder_compiles_in_memory(tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("VPASM_CACHE_DIR", str(blocker))
+    assert fused.cache_dir() is None
+    monkeypatch.setenv("VPASM_CACHE_DIR", "")
+    assert fused.cache_dir() is None
+    attrs, consts = sphere(200), LectureLighting().constants()
+    consts[38, 0] = 9.0
+    got = vpasm.run(LECTURE, attrs, consts, numerics="fast", jit="always")
+    ref = vpasm.run(LECTURE, attrs, consts, numerics="fast", backend="reference")
+    assert_same_bits(ref, got)

@@ -75,12 +75,15 @@ class Lowered:
 
 
 class _Source:
-    """Builds the kernel text: a prologue of table reads, then the loop body."""
+    """Builds a kernel's text: a prologue of table reads, then the loop body."""
 
     def __init__(self) -> None:
         self.table: list[np.float32] = []
         self.index: dict[bytes, int] = {}
         self.body: list[str] = []
+        self.columns: list[np.ndarray] = []  # c[] columns read relative to A0: g0, g1, ...
+        self.zero, self.one = self.const(0.0), self.const(1.0)
+        self.nan = self.const(nm.CANONICAL_NAN)
 
     def const(self, value: Any) -> str:
         """A local name for a float32 constant (its bits, NaN payloads and zero signs kept)."""
@@ -91,74 +94,89 @@ class _Source:
             self.table.append(v)
         return f"k{self.index[key]}"
 
+    def column(self, column: np.ndarray) -> str:
+        if not any(column is c for c in self.columns):
+            self.columns.append(column)
+        return f"g{next(j for j, c in enumerate(self.columns) if c is column)}"
+
     def line(self, text: str) -> None:
         self.body.append(text)
 
+    def val(self, v: Any) -> str:
+        """The kernel's name for a plan operand: a table local or a buffer's local."""
+        from .simd import Buf, Const
 
-def lower(plan: Any, inputs: RunInputs) -> Lowered | None:
-    """The kernel for ``plan`` (a `simd.Plan`), or None where some step has no exact scalar
-    twin here (see the module docstring) or an attribute's dtype is not float32/float64."""
-    from .simd import Buf, Const  # the plan's value types (simd imports this module lazily)
-
-    if plan.numerics.name != "fast" or plan.hardware or plan.condition_loads:
-        return None
-    if any(op.name not in _LOWERABLE for op in plan.ops) or not (plan.ops or plan.loads):
-        return None  # (a plan of constants only costs NumPy nothing)
-    attrs = sorted({attr for _, attr, _ in plan.loads})
-    if any(inputs.attributes[a].dtype not in _ATTRIBUTE_DTYPES for a in attrs):
-        return None
-    src = _Source()
-    zero, one, nan = src.const(0.0), src.const(1.0), src.const(nm.CANONICAL_NAN)
-    columns: list[np.ndarray] = []
-
-    def val(v: Any) -> str:
         if isinstance(v, Const):
-            return src.const(v.value)
+            return self.const(v.value)
         if isinstance(v, Buf):
             return f"b{v.id}"
         raise AssertionError(f"unexpected plan operand {v!r}")
 
+    def text(self, data_args: list[str]) -> str:
+        args = ["start", "stop", "k", *(f"g{j}" for j in range(len(self.columns))), *data_args]
+        return "\n".join([f"def kernel({', '.join(args)}):",
+                          *(f"    k{j} = k[{j}]" for j in range(len(self.table))),
+                          "    for i in range(start, stop):",
+                          *(f"        {line}" for line in self.body or ["pass"]), ""])
+
+    def lowered(self, data_args: list[str], attributes: tuple[int, ...] = (),
+                outputs: tuple[int, ...] = ()) -> Lowered:
+        return Lowered(self.text(data_args), np.array(self.table, dtype=np.float32),
+                       attributes, tuple(self.columns), outputs)
+
+
+def _plain(plan: Any) -> bool:
+    """Whether ``plan`` is one the fused tier may run at all (fast, software arithmetic)."""
+    return plan.numerics.name == "fast" and not plan.hardware and not plan.condition_loads
+
+
+def lower(plan: Any, inputs: RunInputs) -> Lowered | None:
+    """The whole-plan kernel for ``plan`` (a `simd.Plan`): attributes in, outputs out, every
+    step inside. None where some step has no exact scalar twin here (see the module
+    docstring), where an attribute's dtype is not float32/float64, or where there is
+    nothing to run."""
+    if not _plain(plan) or any(op.name not in _LOWERABLE for op in plan.ops):
+        return None
+    if not (plan.ops or plan.loads):
+        return None  # (a plan of constants only costs NumPy nothing)
+    from .simd import Const
+
+    attrs = tuple(sorted({attr for _, attr, _ in plan.loads}))
+    if any(inputs.attributes[a].dtype not in _ATTRIBUTE_DTYPES for a in attrs):
+        return None
+    src = _Source()
     for buf, attr, comp in plan.loads:
         src.line(f"b{buf} = np.float32(a{attrs.index(attr)}[i, {comp}])")
     for op in plan.ops:
-        if not _step(src, op, val, columns, zero, one, Const):
+        if not _step(src, op):
             return None
     outputs = tuple(plan.results)
     for j, o in enumerate(outputs):
         for c, v in enumerate(plan.results[o]):
             if isinstance(v, Const):
                 x = np.float32(v.value)
-                src.line(f"o{j}[i, {c}] = {nan if np.isnan(x) else src.const(x)}")
+                src.line(f"o{j}[i, {c}] = {src.nan if np.isnan(x) else src.const(x)}")
             else:
                 # backends.canonical_nans: every NaN output is the canonical +NaN.
-                src.line(f"o{j}[i, {c}] = b{v.id} if b{v.id} == b{v.id} else {nan}")
-    args = ["start", "stop", "k", *(f"a{j}" for j in range(len(attrs))),
-            *(f"g{j}" for j in range(len(columns))), *(f"o{j}" for j in range(len(outputs)))]
-    text = [f"def kernel({', '.join(args)}):",
-            *(f"    k{j} = k[{j}]" for j in range(len(src.table))),
-            "    for i in range(start, stop):",
-            *(f"        {line}" for line in src.body or ["pass"]), ""]
-    return Lowered("\n".join(text), np.array(src.table, dtype=np.float32), tuple(attrs),
-                   tuple(columns), outputs)
+                src.line(f"o{j}[i, {c}] = b{v.id} if b{v.id} == b{v.id} else {src.nan}")
+    return src.lowered([*(f"a{j}" for j in range(len(attrs))),
+                        *(f"o{j}" for j in range(len(outputs)))], attrs, outputs)
 
 
-def _step(src: _Source, op: Any, val: Callable[[Any], str], columns: list[np.ndarray],
-          zero: str, one: str, const_type: type) -> bool:
+def _step(src: _Source, op: Any) -> bool:
     """Append the scalar twin of plan step ``op`` (numerics._Fast's definition); False if it
     has none."""
     out = [f"b{b}" for b in op.outs]
-    name = op.name
+    name, zero, one = op.name, src.zero, src.one
     if name == "gather":  # simd._gather: reads outside 0..95 give 0 (§2.14.1.9)
         a0, offset, column = op.args
-        if not any(column is c for c in columns):
-            columns.append(column)
-        g = next(j for j, c in enumerate(columns) if c is column)
-        addr = f"{val(a0)} + {int(offset)}"
-        src.line(f"{out[0]} = g{g}[{addr}] if 0 <= {addr} < {NUM_PARAMS} else {zero}")
+        addr = f"{src.val(a0)} + {int(offset)}"
+        src.line(f"{out[0]} = {src.column(column)}[{addr}] if 0 <= {addr} < {NUM_PARAMS} "
+                 f"else {zero}")
         return True
     if name == "LIT":
-        return _lit(src, op, val, out, zero, one, const_type)
-    x = [val(a) for a in op.args]
+        return _lit(src, op, out)
+    x = [src.val(a) for a in op.args]
     binary = {"ADD": "{0} + {1}", "SUB": "{0} - {1}", "MUL": "{0} * {1}",
               # np.minimum/np.maximum: a NaN operand gives NaN; between equal values (-0 and
               # +0) the second operand.
@@ -192,17 +210,19 @@ def _step(src: _Source, op: Any, val: Callable[[Any], str], columns: list[np.nda
     return True
 
 
-def _lit(src: _Source, op: Any, val: Callable[[Any], str], out: list[str], zero: str,
-         one: str, const_type: type) -> bool:
+def _lit(src: _Source, op: Any, out: list[str]) -> bool:
     """numerics._Fast.lit where the power is a compile-time constant: multiplied out for an
     integer power (numerics.int_power_steps), or, with a constant base too, folded."""
+    from .simd import Const
+
     x, y, w = op.args
-    if not isinstance(w, const_type):
+    zero, one, val = src.zero, src.one, src.val
+    if not isinstance(w, Const):
         return False
     ly, lz = out
     # Destination.y: t.x with negative values (not -0) replaced by +0 (numerics._zero_where).
     src.line(f"{ly} = {zero} if {val(x)} < {zero} else {val(x)}")
-    if isinstance(y, const_type):
+    if isinstance(y, Const):
         # The power depends on the constants only: LIT at x = 1 gives it.
         power = nm.FAST.lit(np.float32(1.0), y.value, w.value)[1]
         src.line(f"{lz} = {src.const(power)} if {ly} > {zero} else {zero}")
@@ -315,8 +335,8 @@ def execute(lowered: Lowered, inputs: RunInputs, results: dict[int, np.ndarray],
     """Run the kernel over all ``inputs.n`` vertices into ``results`` (one (n, 4) float32
     array per output, every column written), ``threads`` contiguous shares in parallel."""
     fn = kernel(lowered)
-    args = (lowered.table, *(inputs.attributes[a] for a in lowered.attributes),
-            *lowered.columns, *(results[o] for o in lowered.outputs))
+    args = (lowered.table, *lowered.columns, *(inputs.attributes[a] for a in lowered.attributes),
+            *(results[o] for o in lowered.outputs))
     n = inputs.n
     # A share under ~16K vertices costs less than a thread hand-off.
     threads = max(1, min(threads, n // 16384))

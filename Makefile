@@ -15,7 +15,8 @@ test: $(STAMP) system-deps
 	$(PY) -m pytest -q
 
 bench: $(STAMP) system-deps
-	$(PY) -m pytest -q -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds --benchmark-sort=name tests/bench/bench_lighting.py
+	@mkdir -p out
+	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds --benchmark-sort=name --benchmark-json=out/bench.json tests/bench/bench_lighting.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -68,7 +68,7 @@ def test_lighting(benchmark, backend: str, numerics: str, threads: int, tier: st
         assert fused.lower(simd.compiled(run), run) is not None, "the plan did not lower"
     execute = get_executor(backend)
     execute(run)  # warm up: compile the plan / the kernel / the shader, fault the pages in
-    rounds = 3 if n >= 1_000_000 else 10
+    rounds = 5 if n >= 1_000_000 else 10
     result = benchmark.pedantic(execute, args=(run,), rounds=rounds, iterations=1)
     assert result[1].shape == (n, 4)
     benchmark.extra_info["vertices_per_second"] = n / benchmark.stats.stats.median

@@ -113,28 +113,32 @@ print(base, peak, sum(a.nbytes for a in out.values()), pos.nbytes + nrm.nbytes, 
 @pytest.mark.parametrize(("numerics", "jit"), [("fast", "always"), ("fast", "never"),
                                                ("spec", "never")],
                          ids=["fast-fused", "fast-numpy", "spec-numpy"])
-def test_peak_memory_4e6(benchmark, numerics: str, jit: str) -> None:  # type: ignore[no-untyped-def]
-    """Peak RSS of a fresh process before and after a 4e6-vertex run: the growth is the
-    outputs plus the chunk buffers (none on the fused tier), not a copy of the inputs."""
-    n = 4_000_000
+def test_peak_memory(benchmark, numerics: str, jit: str) -> None:  # type: ignore[no-untyped-def]
+    """Peak RSS of a fresh process before and after a run of 1e6 and of 4e6 vertices: beyond
+    the outputs, the growth is the chunk buffers (none on the fused tier) and the temporaries
+    of one step, so it does not grow with the vertex count, and is never a copy of the
+    inputs."""
     program = str(Path(__file__).resolve().parents[2] / "programs" / "lecture_lighting.vp")
-    code = _RSS.format(n=n, numerics=numerics, program=program, jit=jit)
 
-    def measure() -> tuple[int, ...]:
+    def measure(n: int) -> tuple[int, ...]:
+        code = _RSS.format(n=n, numerics=numerics, program=program, jit=jit)
         res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              check=True)
         return tuple(int(x) for x in res.stdout.split())
 
-    base, peak, out, inp, buffers = benchmark.pedantic(measure, rounds=1, iterations=1)
-    extra = peak - base - out
+    small = measure(1_000_000)
+    base, peak, out, inp, buffers = benchmark.pedantic(measure, args=(4_000_000,), rounds=1,
+                                                       iterations=1)
+    extra, extra_small = peak - base - out, small[1] - small[0] - small[2]
     benchmark.extra_info.update({"rss_before_mib": base / 2**20, "peak_mib": peak / 2**20,
                                  "inputs_mib": inp / 2**20, "outputs_mib": out / 2**20,
                                  "chunk_buffers_mib": buffers / 2**20,
-                                 "extra_mib": extra / 2**20})
+                                 "extra_mib": extra / 2**20, "extra_1e6_mib": extra_small / 2**20})
     print(json.dumps(benchmark.extra_info))
-    # The chunk buffers (two threads' worth; none when fused) and the temporaries of one step,
-    # far less than a copy of even one input array (inp / 2).
-    assert extra < buffers + inp / 4, "a run must not copy its inputs"
+    # One per-vertex float32 scratch column would add 11 MiB between 1e6 and 4e6 vertices;
+    # a copy of the inputs, 69 MiB.
+    assert extra - extra_small < 4 * 2**20, "extra memory grows with the vertex count"
+    assert extra < inp / 2, "a run must not copy its inputs"
 
 
 _COMPILE = """

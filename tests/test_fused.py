@@ -147,16 +147,25 @@ def test_spec_and_exact_keep_the_numpy_plan() -> None:
         assert fused.lower(simd.compiled(inputs), inputs) is None
 
 
-def test_float64_and_strided_attributes_give_the_same_bits() -> None:
+def test_any_attribute_layout_and_dtype_gives_the_same_bits(tmp_path: Path) -> None:
+    """One plan serves every run: float64, strided, reversed, read-only and memory-mapped
+    arrays run on the kernel; float16 and big-endian ones (which it does not read) on the
+    NumPy plan. (A kernel failure would be a KernelWarning, an error in tests.)"""
     attrs, consts = sphere(5000), LectureLighting().constants()
-    base = vpasm.run(LECTURE, attrs, consts, numerics="fast", jit="never")
+    base = vpasm.run(LECTURE, attrs, consts, numerics="fast", jit="always")
     wide = {k: np.asarray(v, dtype=np.float64) * (1 + 1e-9) for k, v in attrs.items()}
     padded = {k: np.pad(v, ((0, 0), (0, 3)))[:, :3] for k, v in wide.items()}  # strided views
     assert not padded["OPOS"].flags.c_contiguous
-    for data in (wide, padded):
+    reversed_ = {k: v[::-1] for k, v in attrs.items()}
+    np.save(tmp_path / "pos.npy", attrs["OPOS"])
+    readonly = {"OPOS": np.load(tmp_path / "pos.npy", mmap_mode="r"),
+                "NRML": attrs["NRML"].copy()}
+    readonly["NRML"].setflags(write=False)
+    odd = [{k: v.astype(dtype) for k, v in attrs.items()} for dtype in (np.float16, ">f4")]
+    for data in (wide, padded, reversed_, readonly, *odd):
         assert_same_bits(vpasm.run(LECTURE, data, consts, numerics="fast", jit="never"),
                          vpasm.run(LECTURE, data, consts, numerics="fast", jit="always"))
-    assert_same_bits(base, vpasm.run(LECTURE, attrs, consts, numerics="fast", jit="always"))
+    assert_same_bits(base, vpasm.run(LECTURE, attrs, consts, numerics="fast", jit="never"))
 
 
 def test_auto_moves_a_hot_plan_to_the_kernel(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -125,6 +125,12 @@ class _Source:
                        attributes, tuple(self.columns), outputs)
 
 
+def accepts(lowered: Lowered, inputs: RunInputs) -> bool:
+    """Whether the kernel can read this run's attributes: native float32 or float64 (others,
+    float16 or big-endian say, run on the NumPy plan, which converts anything)."""
+    return all(inputs.attributes[a].dtype in _ATTRIBUTE_DTYPES for a in lowered.attributes)
+
+
 def _plain(plan: Any) -> bool:
     """Whether ``plan`` is one the fused tier may run at all (fast, software arithmetic)."""
     return plan.numerics.name == "fast" and not plan.hardware and not plan.condition_loads
@@ -133,8 +139,8 @@ def _plain(plan: Any) -> bool:
 def lower(plan: Any, inputs: RunInputs) -> Lowered | None:
     """The whole-plan kernel for ``plan`` (a `simd.Plan`): attributes in, outputs out, every
     step inside. None where some step has no exact scalar twin here (see the module
-    docstring), where an attribute's dtype is not float32/float64, or where there is
-    nothing to run."""
+    docstring) or where there is nothing to run. (Whether a run's attributes suit it is
+    `accepts`: a plan serves every attribute dtype.)"""
     if not _plain(plan) or any(op.name not in _LOWERABLE for op in plan.ops):
         return None
     if not (plan.ops or plan.loads):
@@ -142,8 +148,6 @@ def lower(plan: Any, inputs: RunInputs) -> Lowered | None:
     from .simd import Const
 
     attrs = tuple(sorted({attr for _, attr, _ in plan.loads}))
-    if any(inputs.attributes[a].dtype not in _ATTRIBUTE_DTYPES for a in attrs):
-        return None
     src = _Source()
     for buf, attr, comp in plan.loads:
         src.line(f"b{buf} = np.float32(a{attrs.index(attr)}[i, {comp}])")

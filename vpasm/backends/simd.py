@@ -509,7 +509,7 @@ def _tier(plan: Plan, inputs: RunInputs) -> Any:
 
     if plan.fused is None:
         plan.fused = (fused.available() and fused.lower(plan, inputs)) or False
-    return plan.fused or None
+    return plan.fused if plan.fused and fused.accepts(plan.fused, inputs) else None
 
 
 def execute(inputs: RunInputs) -> dict[int, np.ndarray]:

@@ -13,12 +13,14 @@ from vpasm.isa import (
     NUM_PARAMS,
     NUM_TEMPS,
     OPCODES,
+    OUTPUT_NAMES,
     REL_OFFSET_MAX,
     REL_OFFSET_MIN,
     OpClass,
     Version,
 )
 
+OUTPUT_TEX0 = OUTPUT_NAMES.index("TEX0")
 MASKS = [m for m in ("x", "y", "xy", "z", "xz", "yz", "xyz", "w", "xw", "yw", "xyw", "zw",
                      "xzw", "yzw", "xyzw")]
 
@@ -88,6 +90,32 @@ def programs(draw: st.DrawFn, versions: tuple[Version, ...] = tuple(Version),
                                 (SrcReg(RegFile.ATTRIB, 0),)))
     options = ("NV_position_invariant",) if pi else ()
     return Program(version, tuple(body), options)
+
+
+@st.composite
+def programs_around(draw: st.DrawFn, opcodes: tuple[str, ...] = ("EXP", "LOG", "LIT"),
+                    max_instructions: int = 16) -> Program:
+    """A VP1.0 program with an instruction of ``opcodes`` in the middle whose result reaches
+    an output: random code, then the instruction (on a temporary or an attribute), more random
+    code, and a last MAD into o[TEX0] that reads the instruction's destination (so liveness
+    cannot drop it)."""
+    before = draw(programs(versions=(Version.VP10,), max_instructions=max_instructions))
+    after = draw(programs(versions=(Version.VP10,), max_instructions=max_instructions))
+    op = draw(st.sampled_from(opcodes))
+    dst = draw(st.integers(0, NUM_TEMPS - 1))
+    if draw(st.booleans()):
+        src = SrcReg(RegFile.TEMP, draw(st.integers(0, NUM_TEMPS - 1)),
+                     tuple(draw(st.lists(st.integers(0, 3), min_size=4, max_size=4))))
+    else:
+        src = SrcReg(RegFile.ATTRIB, draw(st.integers(0, 15)))
+    if OPCODES[op].scalar_source:
+        c = draw(st.integers(0, 3))
+        src = SrcReg(src.file, src.index, (c, c, c, c), src.negate)
+    middle = Instruction(op, DstReg(RegFile.TEMP, dst, "xyzw"), (src,))
+    last = Instruction("MAD", DstReg(RegFile.OUTPUT, OUTPUT_TEX0, "xyzw"), (
+        SrcReg(RegFile.TEMP, dst), SrcReg(RegFile.TEMP, draw(st.integers(0, NUM_TEMPS - 1))),
+        SrcReg(RegFile.PARAM, draw(st.integers(0, NUM_PARAMS - 1)))))
+    return Program(Version.VP10, (*before.instructions, middle, *after.instructions, last))
 
 
 _F32 = np.finfo(np.float32)

@@ -8,13 +8,14 @@ import json
 import os
 import subprocess
 import sys
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, note, settings
+from hypothesis import given, note, settings
 from hypothesis import strategies as st
-from strategies import programs
+from strategies import programs, programs_around
 from test_conformance import RUN, attribute, floats, policies_of, source
 from test_executors import assert_same_bits, random_inputs
 
@@ -45,16 +46,39 @@ def sphere(n: int) -> dict[str, np.ndarray]:
 
 
 @settings(max_examples=40, deadline=None)
-@given(programs(versions=(Version.VP10, Version.VP11), exclude=frozenset({"EXP", "LOG"})),
-       st.integers(0, 2**32 - 1), st.booleans())
+@given(programs(versions=(Version.VP10, Version.VP11)), st.integers(0, 2**32 - 1),
+       st.booleans(), st.sampled_from([None, 8]))
 def test_fused_agrees_with_reference_to_the_bit(program: vpasm.Program, seed: int,
-                                                extremes: bool) -> None:
+                                                extremes: bool, chunk: int | None) -> None:
+    """Whole-plan kernels, and segmented plans (kernels between NumPy's EXP/LOG/LIT steps) over
+    one chunk or many chunks on two threads: the reference's bits."""
     note(vpasm.format(program))
     rng = np.random.default_rng(seed)
     attrs, consts = random_inputs(rng, 37, extremes)
-    assume(lowered(program, attrs, consts) is not None)  # (a LIT with a per-vertex power)
     ref = vpasm.run(program, attrs, consts, numerics="fast", backend="reference")
-    got = vpasm.run(program, attrs, consts, numerics="fast", backend="simd", jit="always")
+    options = {"chunk": chunk, "threads": 2} if chunk else {}
+    got = vpasm.run(program, attrs, consts, numerics="fast", backend="simd", jit="always",
+                    **options)
+    assert_same_bits(ref, got)
+
+
+@settings(max_examples=30, deadline=None)
+@given(programs_around(), st.integers(0, 2**32 - 1), st.booleans(), st.sampled_from([None, 8]))
+def test_segmented_plans_agree_with_reference_to_the_bit(program: vpasm.Program, seed: int,
+                                                         extremes: bool,
+                                                         chunk: int | None) -> None:
+    """Programs with a live EXP, LOG or LIT in the middle: kernels before and after a NumPy
+    step, chunk offsets and buffers between them."""
+    note(vpasm.format(program))
+    rng = np.random.default_rng(seed)
+    attrs, consts = random_inputs(rng, 37, extremes)
+    inputs = prepare(program, attrs, consts, None, "fast")
+    plan = simd.compiled(inputs)
+    assert fused.lower(plan, inputs) is not None or fused.lower_segments(plan) is not None
+    ref = vpasm.run(program, attrs, consts, numerics="fast", backend="reference")
+    options = {"chunk": chunk, "threads": 2} if chunk else {}
+    got = vpasm.run(program, attrs, consts, numerics="fast", backend="simd", jit="always",
+                    **options)
     assert_same_bits(ref, got)
 
 
@@ -74,23 +98,28 @@ VERTEX_PROGRAMS = [p for p in sorted(PROGRAMS.glob("*.vp"))
 
 
 @pytest.mark.parametrize("path", VERTEX_PROGRAMS, ids=lambda p: p.stem)
-def test_every_program_lowers_unless_it_needs_numpy(path: Path) -> None:
+def test_every_program_runs_fused(path: Path) -> None:
+    """Each program of programs/ lowers whole, or in segments around the steps NumPy keeps."""
     program = vpasm.parse(path.read_text())
     rng = np.random.default_rng(3)
     attrs, consts = random_inputs(rng, 64, True)
     consts[38] = (5.0, 0.0, 0.0, 0.0)  # an integer specular power, as lighting programs use
-    uses = {i.opcode for i in program.instructions}
-    kernel = lowered(program, attrs, consts)
-    if kernel is None:
-        assert uses & set(NOT_LOWERED), f"{path.name} has no EXP/LOG/LIT, yet did not lower"
-        return
+    inputs = prepare(program, attrs, consts, None, "fast")
+    plan = simd.compiled(inputs)
+    whole = fused.lower(plan, inputs)
+    if whole is None:
+        assert {op.name for op in plan.ops} & set(NOT_LOWERED), f"{path.name} did not lower"
+        if fused.lower_segments(plan) is None:  # then no two neighbouring steps would fuse
+            names = [op.name for op in plan.ops]
+            assert all({a, b} & set(NOT_LOWERED) for a, b in pairwise(names)), names
     ref = vpasm.run(program, attrs, consts, numerics="fast", backend="reference")
-    assert_same_bits(ref, vpasm.run(program, attrs, consts, numerics="fast", jit="always"))
+    assert_same_bits(ref, vpasm.run(program, attrs, consts, numerics="fast", jit="always",
+                                    chunk=16, threads=2))
 
 
 def test_conformance_vectors_that_do_not_lower_all_need_numpy() -> None:
-    """Every fast conformance vector runs fused (test_conformance's simd_fused) unless its
-    program uses what the kernel leaves to NumPy."""
+    """Every fast conformance vector runs fused, whole or in segments (test_conformance's
+    simd_fused), unless its program is little more than what the kernels leave to NumPy."""
     count = 0
     for v in RUN:
         if "fast" not in policies_of(v):
@@ -101,7 +130,7 @@ def test_conformance_vectors_that_do_not_lower_all_need_numpy() -> None:
         plan = simd.compiled(inputs)
         if not plan.ops and not plan.loads:
             continue  # folded to constants: nothing to run
-        if fused.lower(plan, inputs) is not None:
+        if fused.lower(plan, inputs) is not None or fused.lower_segments(plan) is not None:
             count += 1
             continue
         ops = {op.name for op in plan.ops}
@@ -121,10 +150,25 @@ def test_products_are_rounded_before_the_add() -> None:
     assert (out == np.float32(2.0**-11)).all()
 
 
-def test_plans_with_exp_log_or_a_per_vertex_power_keep_numpy() -> None:
+def test_plans_with_exp_log_or_a_per_vertex_power_keep_numpy_steps() -> None:
     attrs = {"OPOS": np.ones((8, 4), np.float32), 3: np.full((8, 4), 2.5, np.float32)}
     assert lowered("!!VP1.0\nEXP o[HPOS], v[3].x;\nEND\n", attrs, None) is None
     assert lowered("!!VP1.0\nLIT o[HPOS], v[3];\nEND\n", attrs, None) is None
+    # Around such a step, the runs of two or more steps are kernels.
+    around = ("!!VP1.0\nMUL R0, v[3], c[0];\nADD R0, R0, v[3];\nLOG R1, R0.x;\n"
+              "MUL R1, R1, R0;\nADD o[HPOS], R1, v[3];\nEND\n")
+    inputs = prepare(around, attrs, {0: (3, 4, 5, 6)}, None, "fast")
+    plan = simd.compiled(inputs)
+    segmented = fused.lower_segments(plan)
+    assert segmented is not None and fused.lower(plan, inputs) is None
+    names = [op.name for op in plan.ops]
+    assert [(s.first, s.last) for s in segmented.segments] == [
+        (0, names.index("LOG")), (names.index("LOG") + 1, len(names))]
+    many = {"OPOS": np.ones((1000, 4), np.float32),
+            3: np.random.default_rng(0).normal(size=(1000, 4)).astype(np.float32)}
+    ref = vpasm.run(around, many, {0: (3, 4, 5, 6)}, numerics="fast", backend="reference")
+    assert_same_bits(ref, vpasm.run(around, many, {0: (3, 4, 5, 6)}, numerics="fast",
+                                    jit="always", chunk=64, threads=2))
     # A constant integer power is multiplied out; a constant non-integer one needs exp2/log2
     # unless the base is constant too.
     lit = "!!VP1.0\nMOV R0, v[3];\nMOV R0.w, c[1].x;\nLIT o[HPOS], R0;\nEND\n"

@@ -31,10 +31,13 @@ def sphere_inputs(n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.resize(s.positions, (n, 3)), np.resize(s.normals, (n, 3))
 
 
-def inputs(n: int, numerics: str, **options: object):  # type: ignore[no-untyped-def]
+def inputs(n: int, numerics: str, power: float | None = None, **options: object):  # type: ignore[no-untyped-def]
     pos, nrm = sphere_inputs(n)
-    return prepare(vpasm.parse(LECTURE), {"OPOS": pos, "NRML": nrm},
-                   LectureLighting().constants(), None, numerics, options=options)
+    constants = LectureLighting().constants()
+    if power is not None:
+        constants[38, 0] = power
+    return prepare(vpasm.parse(LECTURE), {"OPOS": pos, "NRML": nrm}, constants, None,
+                   numerics, options=options)
 
 
 #: (backend, numerics, threads, the simd executor's tier). "fused" is the compiled kernel
@@ -70,6 +73,25 @@ def test_lighting(benchmark, backend: str, numerics: str, threads: int, tier: st
     execute(run)  # warm up: compile the plan / the kernel / the shader, fault the pages in
     rounds = 5 if n >= 1_000_000 else 10
     result = benchmark.pedantic(execute, args=(run,), rounds=rounds, iterations=1)
+    assert result[1].shape == (n, 4)
+    benchmark.extra_info["vertices_per_second"] = n / benchmark.stats.stats.median
+
+
+@pytest.mark.parametrize(("tier", "threads"), [("fused", 1), ("fused", 2), ("numpy", 1),
+                                               ("numpy", 2)],
+                         ids=["fused-t1", "fused-t2", "numpy-t1", "numpy-t2"])
+def test_lighting_power_32(benchmark, tier: str, threads: int) -> None:  # type: ignore[no-untyped-def]
+    """The lecture program with specular power 32 at 1e6 vertices, fast: LIT's power then
+    takes NumPy's float32 exp2/log2, so the fused tier runs the plan in segments (kernels
+    around that NumPy step)."""
+    n = 1_000_000
+    run = inputs(n, "fast", power=32.0, threads=threads, jit=JIT[tier])
+    plan = simd.compiled(run)
+    if tier == "fused":
+        assert fused.lower(plan, run) is None and fused.lower_segments(plan) is not None
+    execute = get_executor("simd")
+    execute(run)
+    result = benchmark.pedantic(execute, args=(run,), rounds=5, iterations=1)
     assert result[1].shape == (n, 4)
     benchmark.extra_info["vertices_per_second"] = n / benchmark.stats.stats.median
 

@@ -11,9 +11,10 @@ The plan is the one the NumPy tier runs: the same liveness, CSE and constant fol
 operations in the same order, each a float32 IEEE operation (round to nearest, no flush) with
 no contraction into fused multiply-adds and no reassociation (numba leaves fast-math off), so
 the two tiers agree to the bit; tests hold them (and `reference`) to it. Only ``fast`` is
-lowered, and only plans whose every step has an exact scalar twin here: EXP, LOG and LIT with a
-per-vertex or non-integer power (NumPy's float32 exp2/log2 are not libm's everywhere) keep the
-NumPy plan. `lower` says which (None: not lowerable).
+lowered. Steps without an exact scalar twin here -- EXP, LOG, and LIT with a per-vertex or
+non-integer power, whose float32 exp2/log2 are NumPy's loops (libm on some machines, SVML on
+others) -- stay NumPy calls: `lower` gives the whole-plan kernel where there is none, and
+`lower_segments` otherwise cuts the plan into kernels over a chunk's buffers around them.
 
 The loop's source is plain Python in numba's nopython subset, generated from the plan with
 every constant read from a table argument, so one compiled kernel serves every run of the same
@@ -125,10 +126,12 @@ class _Source:
                        attributes, tuple(self.columns), outputs)
 
 
-def accepts(lowered: Lowered, inputs: RunInputs) -> bool:
-    """Whether the kernel can read this run's attributes: native float32 or float64 (others,
+def accepts(fused: Lowered | Segmented, inputs: RunInputs) -> bool:
+    """Whether the kernels can read this run's attributes: native float32 or float64 (others,
     float16 or big-endian say, run on the NumPy plan, which converts anything)."""
-    return all(inputs.attributes[a].dtype in _ATTRIBUTE_DTYPES for a in lowered.attributes)
+    kernels = [fused] if isinstance(fused, Lowered) else [s.lowered for s in fused.segments]
+    return all(inputs.attributes[a].dtype in _ATTRIBUTE_DTYPES
+               for k in kernels for a in k.attributes)
 
 
 def _plain(plan: Any) -> bool:
@@ -165,6 +168,96 @@ def lower(plan: Any, inputs: RunInputs) -> Lowered | None:
                 src.line(f"o{j}[i, {c}] = b{v.id} if b{v.id} == b{v.id} else {src.nan}")
     return src.lowered([*(f"a{j}" for j in range(len(attrs))),
                         *(f"o{j}" for j in range(len(outputs)))], attrs, outputs)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Plan steps ``ops[first:last]`` as one kernel over a chunk, ``kernel(start, stop, k,
+    g..., a..., i..., o..., r...)`` for vertices ``start:stop``: it reads attributes ``a``
+    straight from their arrays and the chunk buffers ``ins`` (``i``, made by NumPy steps), and
+    writes the chunk buffers ``outs`` (``o``, read by later steps) and the output components
+    ``stores`` (into the result arrays ``r``, ``lowered.outputs``)."""
+
+    first: int
+    last: int
+    lowered: Lowered
+    ins: tuple[int, ...]
+    outs: tuple[int, ...]
+    stores: tuple[tuple[int, int], ...]  # (output register, component)
+
+
+@dataclass(frozen=True)
+class Segmented:
+    """A plan that does not lower whole: its fusable runs, and what the NumPy side still does
+    (the attribute loads its own steps or outputs need; the output components it stores)."""
+
+    segments: tuple[Segment, ...]
+    loads: frozenset[int]  # attribute buffers still loaded into chunk buffers
+    stored: frozenset[tuple[int, int]]  # output components the kernels write
+
+
+def lower_segments(plan: Any) -> Segmented | None:
+    """The maximal runs of two or more lowerable steps of a plan that does not lower whole,
+    each a `Segment`; the steps between (EXP, LOG, LIT with a per-vertex or non-integer power)
+    stay NumPy calls on the chunk buffers. None when there is no such run."""
+    from .simd import Buf
+
+    if not _plain(plan):
+        return None
+    ok = [op.name in _LOWERABLE and _step(_Source(), op) for op in plan.ops]
+    runs, k = [], 0
+    while k < len(ok):
+        first = k
+        while k < len(ok) and ok[k]:
+            k += 1
+        if k - first >= 2:
+            runs.append((first, k))
+        k = max(k, first + 1)
+    if not runs:
+        return None
+    loaded = {buf: (attr, comp) for buf, attr, comp in plan.loads}
+    in_segment = {j for first, last in runs for j in range(first, last)}
+    numpy_reads = {a.id for j, op in enumerate(plan.ops) if j not in in_segment
+                   for a in op.args if isinstance(a, Buf)}
+    result_bufs = {(o, c): v.id for o, vals in plan.results.items()
+                   for c, v in enumerate(vals) if isinstance(v, Buf)}
+    later_reads: dict[int, int] = {}  # buffer -> index of its last reader
+    for j, op in enumerate(plan.ops):
+        for a in op.args:
+            if isinstance(a, Buf):
+                later_reads[a.id] = j
+    segments = []
+    for first, last in runs:
+        ops = plan.ops[first:last]
+        made = [b for op in ops for b in op.outs]
+        read = list(dict.fromkeys(a.id for op in ops for a in op.args if isinstance(a, Buf)))
+        attrs = tuple(sorted({loaded[b][0] for b in read if b in loaded}))
+        ins = tuple(b for b in read if b not in made and b not in loaded)
+        outs = tuple(b for b in made if later_reads.get(b, -1) >= last)
+        stores = tuple(oc for oc, b in result_bufs.items() if b in made)
+        outputs = tuple(dict.fromkeys(o for o, _ in stores))
+        src = _Source()
+        src.line("j = i - start")
+        for b in read:
+            if b in loaded:
+                attr, comp = loaded[b]
+                src.line(f"b{b} = np.float32(a{attrs.index(attr)}[i, {comp}])")
+            elif b in ins:
+                src.line(f"b{b} = i{ins.index(b)}[j]")
+        for op in ops:
+            _step(src, op)
+        for n, b in enumerate(outs):
+            src.line(f"o{n}[j] = b{b}")
+        for o, c in stores:
+            src.line(f"r{outputs.index(o)}[i, {c}] = b{result_bufs[(o, c)]}")
+        lowered = src.lowered([*(f"a{n}" for n in range(len(attrs))),
+                               *(f"i{n}" for n in range(len(ins))),
+                               *(f"o{n}" for n in range(len(outs))),
+                               *(f"r{n}" for n in range(len(outputs)))], attrs, outputs)
+        segments.append(Segment(first, last, lowered, ins, outs, stores))
+    keep = frozenset(b for b in loaded if b in numpy_reads or b in result_bufs.values())
+    stored = frozenset(oc for seg in segments for oc in seg.stores)
+    return Segmented(tuple(segments), keep, stored)
 
 
 def _step(src: _Source, op: Any) -> bool:

@@ -14,7 +14,8 @@ in the same order, so the two agree to the bit.
 Under ``fast`` a hot plan (or every plan, with ``jit="always"``) instead runs on the fused tier
 (`vpasm.backends.fused`): the same plan lowered to one compiled loop over the vertices, with
 the same bits and about three times the speed, since the values stay in registers and each
-thread runs its share of the vertices without the GIL.
+thread runs its share of the vertices without the GIL; a plan with steps that must stay NumPy
+calls (EXP, LOG, some LITs) runs its chunks with the runs of steps between them as kernels.
 """
 
 from __future__ import annotations
@@ -389,10 +390,14 @@ class _Linked:
     """A plan bound to one thread's buffers for chunks of ``m`` vertices: every step becomes a
     call with its operands already resolved (a functools.partial where NumPy writes into
     ``out=``), so running a chunk costs one Python call per step and holds the GIL as little
-    as possible."""
+    as possible. With ``segmented`` (a `fused.Segmented`), each fusable run of steps is one
+    call of its compiled kernel instead, reading ``attributes`` and writing ``results``
+    directly."""
 
     def __init__(self, plan: Plan, m: int, store: list[np.ndarray],
-                 switch: fpenv.Switch | None) -> None:
+                 switch: fpenv.Switch | None, segmented: Any = None,
+                 attributes: dict[int, np.ndarray] | None = None,
+                 results: dict[int, np.ndarray] | None = None) -> None:
         bufs = [b[:m] for b in store]
         ints: dict[int, np.ndarray] = {b: np.empty(m, dtype=np.int32) for b in plan.int_bufs}
 
@@ -406,25 +411,52 @@ class _Linked:
         def dest(buf: int) -> np.ndarray:
             return ints[buf] if buf in ints else bufs[plan.slots[buf]]
 
-        self.loads = [(bufs[plan.slots[b]], attr, comp) for b, attr, comp in plan.loads]
-        self.steps: list[Callable[[], Any]] = []
+        loads = plan.loads if segmented is None else [
+            ld for ld in plan.loads if ld[0] in segmented.loads]
+        self.loads = [(bufs[plan.slots[b]], attr, comp) for b, attr, comp in loads]
+        # (step, whether it takes the chunk's vertex range: the fused kernels do)
+        self.steps: list[tuple[Callable[..., Any], bool]] = []
+        runs = {seg.first: seg for seg in segmented.segments} if segmented else {}
         mode = False
-        for op in plan.ops:
+        skip_to = 0
+        for k, op in enumerate(plan.ops):
+            if k < skip_to:
+                continue
+            if k in runs:
+                seg = runs[k]
+                skip_to = seg.last
+                self.steps.append((self._kernel_step(seg, ref, dest, attributes or {},
+                                                     results or {}), True))
+                continue
             if switch is not None and op.rz != mode:
-                self.steps.append(switch.spec if op.rz else switch.default)
+                self.steps.append((switch.spec if op.rz else switch.default, False))
                 mode = op.rz
             args = tuple(ref(a) for a in op.args)
             outs = tuple(dest(b) for b in op.outs)
             if op.takes_out:
-                self.steps.append(partial(op.fn, *args, out=outs[0]))
+                self.steps.append((partial(op.fn, *args, out=outs[0]), False))
             elif len(outs) == 1:
-                self.steps.append(partial(_into, outs[0], op.fn, args))
+                self.steps.append((partial(_into, outs[0], op.fn, args), False))
             else:
-                self.steps.append(partial(_into_many, outs, op.fn, args))
+                self.steps.append((partial(_into_many, outs, op.fn, args), False))
         if switch is not None and mode:
-            self.steps.append(switch.default)
+            self.steps.append((switch.default, False))
+        stored = segmented.stored if segmented else frozenset()
         self.stores = [(o, c, ref(v)) for o, vals in plan.results.items()
-                       for c, v in enumerate(vals) if isinstance(v, Buf)]
+                       for c, v in enumerate(vals) if isinstance(v, Buf) and (o, c) not in stored]
+
+    @staticmethod
+    def _kernel_step(seg: Any, ref: Callable[[Any], Any], dest: Callable[[int], np.ndarray],
+                     attributes: dict[int, np.ndarray], results: dict[int, np.ndarray]
+                     ) -> Callable[[int, int], None]:
+        from . import fused
+
+        low = seg.lowered
+        fn = fused.kernel(low)
+        args = (low.table, *low.columns, *(attributes[a] for a in low.attributes),
+                *(ref(Buf(b)) for b in seg.ins), *(dest(b) for b in seg.outs),
+                *(results[o] for o in low.outputs))
+        return lambda start, stop: fn(start, stop, *args)
 
     def run(self, plan: Plan, inputs: RunInputs, start: int, stop: int,
             results: dict[int, np.ndarray]) -> None:
@@ -432,8 +464,11 @@ class _Linked:
             np.copyto(dst, inputs.attributes[attr][start:stop, comp], casting="same_kind")
             if plan.condition_loads:
                 dst[...] = plan.numerics.condition(dst)
-        for step in self.steps:
-            step()
+        for step, ranged in self.steps:
+            if ranged:
+                step(start, stop)
+            else:
+                step()
         for o, c, src in self.stores:
             results[o][start:stop, c] = src
         if plan.numerics.name == "fast":
@@ -493,7 +528,9 @@ _JIT_CHOICES = {"auto": "auto", "always": "always", "never": "never", True: "alw
 
 
 def _tier(plan: Plan, inputs: RunInputs) -> Any:
-    """The fused kernel to run ``inputs`` on (a `fused.Lowered`), or None for the NumPy plan."""
+    """How the fused tier takes part in running ``inputs``: a `fused.Lowered` (the whole plan
+    as one kernel), a `fused.Segmented` (runs of steps as kernels inside the NumPy plan), or
+    None (the NumPy plan alone)."""
     jit = inputs.options.get("jit", "auto")
     choice = _JIT_CHOICES.get(jit) if isinstance(jit, str | bool) else None  # type: ignore[call-overload]
     if choice is None:
@@ -508,7 +545,10 @@ def _tier(plan: Plan, inputs: RunInputs) -> Any:
     from . import fused
 
     if plan.fused is None:
-        plan.fused = (fused.available() and fused.lower(plan, inputs)) or False
+        if fused.available():
+            plan.fused = fused.lower(plan, inputs) or fused.lower_segments(plan) or False
+        else:
+            plan.fused = False
     return plan.fused if plan.fused and fused.accepts(plan.fused, inputs) else None
 
 
@@ -519,25 +559,33 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
     mode where available; default on) and ``jit`` (the fused tier, `vpasm.backends.fused`:
     ``"auto"``, the default, once the plan is hot (HOT_VERTICES); ``"always"`` or True
     whenever the plan lowers; ``"never"`` or False). Every tier gives the same bits."""
-    policy = nm.get(inputs.numerics)
     plan = compiled(inputs)
-    n = inputs.n
     threads = int(inputs.options.get("threads", min(2, os.cpu_count() or 1)))  # type: ignore[call-overload]
-    lowered = _tier(plan, inputs) if n else None
-    results: dict[int, np.ndarray]
-    if lowered is not None:
+    tier = _tier(plan, inputs) if inputs.n else None
+    if tier is not None:
         from . import fused
 
-        results = {o: np.empty((n, 4), dtype=policy.dtype) for o in plan.results}
         try:
-            fused.execute(lowered, inputs, results, threads)  # writes every column
-            return results
+            if isinstance(tier, fused.Lowered):
+                results = {o: np.empty((inputs.n, 4), dtype=np.float32) for o in plan.results}
+                fused.execute(tier, inputs, results, threads)  # writes every column
+                return results
+            return _run_chunks(plan, inputs, threads, tier)
         except Exception as e:  # the NumPy plan gives the same bits: run it instead
             plan.fused = False
             warnings.warn(f"the fused kernel failed ({type(e).__name__}: {e}); this plan "
                           "runs on the NumPy tier from now on", fused.KernelWarning,
                           stacklevel=2)
-    results = {}
+    return _run_chunks(plan, inputs, threads, None)
+
+
+def _run_chunks(plan: Plan, inputs: RunInputs, threads: int,
+                segmented: Any) -> dict[int, np.ndarray]:
+    """The NumPy plan over cache-sized chunks on ``threads`` threads (with ``segmented``, its
+    fusable runs of steps as compiled kernels)."""
+    policy = nm.get(inputs.numerics)
+    n = inputs.n
+    results: dict[int, np.ndarray] = {}
     for o, vals in plan.results.items():
         out = np.empty((n, 4), dtype=policy.dtype)
         for c, v in enumerate(vals):
@@ -561,7 +609,8 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
                 for s in starts[first::threads]:
                     m = min(chunk, n - s)
                     if m not in linked:
-                        linked[m] = _Linked(plan, m, store, switch)
+                        linked[m] = _Linked(plan, m, store, switch, segmented,
+                                            inputs.attributes, results)
                     linked[m].run(plan, inputs, s, s + m, results)
         finally:
             if switch is not None:

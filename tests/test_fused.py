@@ -212,22 +212,24 @@ def test_any_attribute_layout_and_dtype_gives_the_same_bits(tmp_path: Path) -> N
     assert_same_bits(base, vpasm.run(LECTURE, attrs, consts, numerics="fast", jit="never"))
 
 
-def test_auto_moves_a_hot_plan_to_the_kernel(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_auto_moves_a_hot_program_to_the_kernel(monkeypatch: pytest.MonkeyPatch) -> None:
+    """jit="auto": NumPy until the program has run HOT_VERTICES vertices, counted across runs
+    whose constants differ (a new plan each: a light that moves every frame), then fused."""
     monkeypatch.setattr(simd, "HOT_VERTICES", 3000)
-    attrs, consts = sphere(1000), LectureLighting().constants()
-    consts[38, 0] = 7.0  # a plan of its own (not one another test made hot)
-    inputs = prepare(LECTURE, attrs, consts, None, "fast")
-    plan = simd.compiled(inputs)
-    results = []
-    for _ in range(4):
-        results.append(simd.execute(inputs))
-        results[-1] = {k: v.copy() for k, v in results[-1].items()}
-        if len(results) < 3:
-            assert plan.fused is None, "went fused before the plan was hot"
-    assert isinstance(plan.fused, fused.Lowered)
-    for r in results[1:]:
-        assert_same_bits({str(k): v for k, v in results[0].items()},
-                         {str(k): v for k, v in r.items()})
+    attrs = sphere(1000)
+    for frame in range(4):
+        consts = LectureLighting().constants()
+        consts[38, 0] = 2.0 + frame  # a plan of its own each frame
+        inputs = prepare(LECTURE, attrs, consts, ["COL0"], "fast")
+        out = simd.execute(inputs)
+        plan = simd.compiled(inputs)
+        ref = vpasm.run(LECTURE, attrs, consts, outputs=["COL0"], numerics="fast",
+                        backend="reference")
+        assert_same_bits(ref, {"COL0": out[1]})
+        if frame < 2:
+            assert plan.fused is None, f"frame {frame} went fused before the program was hot"
+        else:
+            assert isinstance(plan.fused, fused.Lowered), f"frame {frame} is still NumPy"
 
 
 def test_a_bad_jit_option_is_a_clear_error() -> None:

@@ -96,7 +96,6 @@ class Plan:
     int_bufs: set[int] = field(default_factory=set)  # buffers holding A0 (int32)
     condition_loads: bool = False  # spec: flush denormal inputs as they are loaded
     hardware: bool = False  # spec's add/mul on the CPU's round-toward-zero mode (fpenv)
-    vertices_run: int = 0  # vertices this plan has run on the NumPy tier (see execute)
     fused: Any = None  # fused.Lowered, False when not lowerable, None before lowering
 
 
@@ -519,10 +518,14 @@ def compiled(inputs: RunInputs) -> Plan:
 
 
 # The fused tier's kernel takes a fraction of a second to compile (less from numba's disk
-# cache), the NumPy plan none: under jit="auto" a plan moves to the kernel once it has run this
-# many vertices (about half a second of NumPy work), so one-off and small runs never wait for
-# a compiler and a program run frame after frame, or over a large mesh, soon runs fused.
+# cache), the NumPy plan none: under jit="auto" a program moves to the kernel once it has run
+# this many vertices (about half a second of NumPy work), so one-off and small runs never wait
+# for a compiler and a program run frame after frame, or over a large mesh, soon runs fused.
 HOT_VERTICES = 1 << 24
+# Vertices run per program shape (program, outputs, policy, attribute widths), not per plan:
+# a program whose constants change every frame makes a new plan every frame, but its kernel
+# (constants are a table argument) is the same one.
+_HOT: OrderedDict[tuple[Any, ...], int] = OrderedDict()
 _JIT_CHOICES = {"auto": "auto", "always": "always", "never": "never", True: "always",
                 False: "never"}
 
@@ -537,10 +540,14 @@ def _tier(plan: Plan, inputs: RunInputs) -> Any:
         raise InputError(f"jit must be 'auto', 'always' or 'never' (or a bool), not {jit!r}")
     if choice == "never" or plan.fused is False:
         return None
-    if choice == "auto":
+    if choice == "auto" and plan.fused is None:
+        shape = (inputs.program, inputs.outputs, inputs.numerics,
+                 tuple((k, a.shape[1]) for k, a in sorted(inputs.attributes.items())))
         with _PLANS_LOCK:
-            plan.vertices_run += inputs.n
-            if plan.vertices_run < HOT_VERTICES:
+            _HOT[shape] = _HOT.pop(shape, 0) + inputs.n
+            while len(_HOT) > 256:
+                _HOT.popitem(last=False)
+            if _HOT[shape] < HOT_VERTICES:
                 return None
     from . import fused
 

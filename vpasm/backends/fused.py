@@ -5,7 +5,8 @@ writes chunk buffers 45 times per vertex, and on several threads the GIL hand-of
 those short NumPy calls eat the second core. Here the same plan, step for step, becomes the
 body of one loop: each vertex's values live in CPU registers, the attributes are read once and
 the outputs written once, and each thread runs its share of the vertices in one call that holds
-no GIL (numba, ``nogil=True``). No chunk buffers: nothing beyond the inputs and the outputs.
+no GIL (numba, ``nogil=True``). A whole-plan kernel needs no chunk buffers: nothing beyond
+the inputs and the outputs.
 
 The plan is the one the NumPy tier runs: the same liveness, CSE and constant folding, the same
 operations in the same order, each a float32 IEEE operation (round to nearest, no flush) with
@@ -14,7 +15,8 @@ the two tiers agree to the bit; tests hold them (and `reference`) to it. Only ``
 lowered. Steps without an exact scalar twin here -- EXP, LOG, and LIT with a per-vertex or
 non-integer power, whose float32 exp2/log2 are NumPy's loops (libm on some machines, SVML on
 others) -- stay NumPy calls: `lower` gives the whole-plan kernel where there is none, and
-`lower_segments` otherwise cuts the plan into kernels over a chunk's buffers around them.
+`lower_segments` otherwise cuts the plan into kernels around them, which run chunk by chunk
+with the NumPy calls and exchange values with them through the chunk buffers.
 
 The loop's source is plain Python in numba's nopython subset, generated from the plan with
 every constant read from a table argument, so one compiled kernel serves every run of the same

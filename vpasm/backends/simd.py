@@ -96,7 +96,9 @@ class Plan:
     int_bufs: set[int] = field(default_factory=set)  # buffers holding A0 (int32)
     condition_loads: bool = False  # spec: flush denormal inputs as they are loaded
     hardware: bool = False  # spec's add/mul on the CPU's round-toward-zero mode (fpenv)
-    fused: Any = None  # fused.Lowered, False when not lowerable, None before lowering
+    # The fused tier's form of the plan: fused.Lowered or fused.Segmented, False when there is
+    # none (or a kernel failed), None before lowering (see _tier).
+    fused: Any = None
 
 
 class Compiler:
@@ -564,8 +566,9 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
     ``threads`` (default: the CPUs, at most 2), ``chunk`` (vertices per chunk; default by
     thread count, DEFAULT_CHUNK), ``hardware_rounding`` (spec on the CPU's round-toward-zero
     mode where available; default on) and ``jit`` (the fused tier, `vpasm.backends.fused`:
-    ``"auto"``, the default, once the plan is hot (HOT_VERTICES); ``"always"`` or True
-    whenever the plan lowers; ``"never"`` or False). Every tier gives the same bits."""
+    ``"auto"``, the default, once the program is hot (HOT_VERTICES); ``"always"`` or True
+    whenever the plan lowers, whole or in segments; ``"never"`` or False). Every tier gives the
+    same bits."""
     plan = compiled(inputs)
     threads = int(inputs.options.get("threads", min(2, os.cpu_count() or 1)))  # type: ignore[call-overload]
     tier = _tier(plan, inputs) if inputs.n else None

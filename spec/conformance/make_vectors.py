@@ -303,11 +303,15 @@ class Spec:
             return CANON
         return a if a >= b else b
 
+    def _in(self, t: float) -> float:
+        """An operand as an operation sees it: spec flushes denormals (fast, exact keep them)."""
+        return ftz(t)
+
     def slt(self, a: float, b: float) -> float:
-        return 1.0 if order_key(ftz(a)) < order_key(ftz(b)) else 0.0
+        return 1.0 if order_key(self._in(a)) < order_key(self._in(b)) else 0.0
 
     def sge(self, a: float, b: float) -> float:
-        return 1.0 if order_key(ftz(a)) >= order_key(ftz(b)) else 0.0
+        return 1.0 if order_key(self._in(a)) >= order_key(self._in(b)) else 0.0
 
     def abs(self, t: float) -> float:
         t = ftz(t)
@@ -341,11 +345,11 @@ class Spec:
         return rcc_clamp(self.rcp(t))
 
     def floor(self, t: float) -> float:
-        return ffloor(ftz(t))
+        return ffloor(self._in(t))
 
     def arl(self, t: float) -> int | None:
         """A0.x, or None when it is so large (or NaN) that every relative read is out of range."""
-        t = ftz(t)
+        t = self._in(t)
         if math.isnan(t) or math.isinf(t):
             return None
         return math.floor(t)
@@ -408,6 +412,9 @@ class Fast(Spec):
 
     def cond(self, x: float) -> float:
         return x
+
+    def _in(self, t: float) -> float:
+        return t
 
     def add(self, a: float, b: float) -> float:
         if math.isnan(a) or math.isnan(b):
@@ -475,17 +482,6 @@ class Fast(Spec):
             return 0.0
         root = nearest(d_sqrt(a), emin=-126)  # IEEE sqrt, correctly rounded
         return round_binary(1 / Fraction(root), "rn")
-
-    def rcc(self, t: float) -> float:
-        return rcc_clamp(self.rcp(t))
-
-    def floor(self, t: float) -> float:
-        return ffloor(t)
-
-    def arl(self, t: float) -> int | None:
-        if math.isnan(t) or math.isinf(t):
-            return None
-        return math.floor(t)
 
     def exp(self, t: float) -> tuple[Any, ...]:
         if math.isnan(t):
@@ -559,6 +555,9 @@ class Exact(Spec):
     def cond(self, x: float) -> float:
         return x
 
+    def _in(self, t: float) -> float:
+        return t
+
     @staticmethod
     def _nan(r: float) -> float:
         return CANON if math.isnan(r) else r
@@ -581,12 +580,6 @@ class Exact(Spec):
             return CANON
         return a if a >= b else b
 
-    def slt(self, a: float, b: float) -> float:
-        return 1.0 if order_key(a) < order_key(b) else 0.0
-
-    def sge(self, a: float, b: float) -> float:
-        return 1.0 if order_key(a) >= order_key(b) else 0.0
-
     def abs(self, t: float) -> float:
         if math.isnan(t):
             return CANON
@@ -608,14 +601,6 @@ class Exact(Spec):
         if math.isinf(a):
             return 0.0
         return 1.0 / math.sqrt(a)
-
-    def floor(self, t: float) -> float:
-        return ffloor(t)
-
-    def arl(self, t: float) -> int | None:
-        if math.isnan(t) or math.isinf(t):
-            return None
-        return math.floor(t)
 
     def exp(self, t: float) -> tuple[Any, ...]:
         if math.isnan(t):

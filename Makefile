@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test bench lint system-deps clean
+.PHONY: run test bench accuracy lint system-deps clean
 
 run: $(STAMP) system-deps
 	$(PY) -m vpasm.mainjob
@@ -17,6 +17,10 @@ test: $(STAMP) system-deps
 bench: $(STAMP) system-deps
 	@mkdir -p out
 	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds --benchmark-sort=name --benchmark-json=out/bench.json tests/bench/bench_lighting.py
+
+# vpasm.fmath's accuracy: exhaustive over float32, sampled over float64 (minutes; not in CI).
+accuracy: $(STAMP)
+	$(PY) tests/bench/accuracy.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -27,18 +27,20 @@ VECTOR_DIR = Path(__file__).resolve().parent.parent / "spec" / "conformance"
 FILES = sorted(VECTOR_DIR.glob("*.json"))
 #: Executor configurations: the two backends; the SIMD one again with one vertex per chunk on
 #: two threads (its chunking and threading paths); and, for spec only, the SIMD one with its
-#: software rounding instead of the CPU's round-toward-zero mode; and, for fast only, the SIMD
-#: one on its fused tier (the compiled kernel; plans it cannot lower run on NumPy, see
-#: test_fused). Same bits required of all.
-BACKENDS = ("reference", "simd", "simd_chunked", "simd_software", "simd_fused")
+#: software rounding instead of the CPU's round-toward-zero mode; and the SIMD one on its
+#: fused tier (the compiled kernel, every policy; for spec also with the kernel's software
+#: rounding). Same bits required of all.
+BACKENDS = ("reference", "simd", "simd_chunked", "simd_software", "simd_fused",
+            "simd_fused_software")
 RUN_OPTIONS: dict[str, dict[str, Any]] = {
     "reference": {"backend": "reference"},
     "simd": {"backend": "simd"},
     "simd_chunked": {"backend": "simd", "chunk": 1, "threads": 2},
     "simd_software": {"backend": "simd", "hardware_rounding": False},
     "simd_fused": {"backend": "simd", "jit": "always"},
+    "simd_fused_software": {"backend": "simd", "jit": "always", "hardware_rounding": False},
 }
-ONLY_POLICY = {"simd_software": "spec", "simd_fused": "fast"}
+ONLY_POLICY = {"simd_software": "spec", "simd_fused_software": "spec"}
 POLICIES = ("spec", "fast", "exact")
 
 #: (vector id, backend, policy) -> why it fails: a vpasm bug, never a reason to change a vector.

@@ -1,6 +1,6 @@
 """The SIMD executor's fused tier (vpasm.backends.fused): the same bits as the reference and
-the NumPy plan under ``fast``, what it lowers and what it leaves to NumPy, its threads, its
-tiering (jit="auto") and its disk cache."""
+the NumPy plan under every policy, every plan lowered whole, its threads, its tiering
+(jit="auto"), its caller-given output buffers and its disk cache."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import json
 import os
 import subprocess
 import sys
-from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -30,13 +29,12 @@ from vpasm.runtime import prepare
 ROOT = Path(__file__).resolve().parent.parent
 PROGRAMS = ROOT / "programs"
 LECTURE = (PROGRAMS / "lecture_lighting.vp").read_text()
-#: What the fused tier leaves to the NumPy plan (see vpasm.backends.fused).
-NOT_LOWERED = ("EXP", "LOG", "LIT")
+POLICIES = ("spec", "fast", "exact")
 
 
 def lowered(program: vpasm.Program | str, attrs: dict, consts: object,
-            outputs: object = None) -> fused.Lowered | None:
-    inputs = prepare(program, attrs, consts, outputs, "fast")
+            outputs: object = None, policy: str = "fast") -> fused.Lowered | None:
+    inputs = prepare(program, attrs, consts, outputs, policy)
     return fused.lower(simd.compiled(inputs), inputs)
 
 
@@ -47,39 +45,41 @@ def sphere(n: int) -> dict[str, np.ndarray]:
 
 @settings(max_examples=40, deadline=None)
 @given(programs(versions=(Version.VP10, Version.VP11)), st.integers(0, 2**32 - 1),
-       st.booleans(), st.sampled_from([None, 8]))
+       st.booleans(), st.booleans(), st.sampled_from(POLICIES))
 def test_fused_agrees_with_reference_to_the_bit(program: vpasm.Program, seed: int,
-                                                extremes: bool, chunk: int | None) -> None:
-    """Whole-plan kernels, and segmented plans (kernels between NumPy's EXP/LOG/LIT steps) over
-    one chunk or many chunks on two threads: the reference's bits."""
+                                                extremes: bool, two_threads: bool,
+                                                policy: str) -> None:
+    """Whole-plan kernels under every policy, over one or many threads: the reference's bits
+    (and every plan with something to run lowers)."""
     note(vpasm.format(program))
     rng = np.random.default_rng(seed)
     attrs, consts = random_inputs(rng, 37, extremes)
-    ref = vpasm.run(program, attrs, consts, numerics="fast", backend="reference")
-    options = {"chunk": chunk, "threads": 2} if chunk else {}
-    got = vpasm.run(program, attrs, consts, numerics="fast", backend="simd", jit="always",
-                    **options)
+    inputs = prepare(program, attrs, consts, None, policy)
+    plan = simd.compiled(inputs)
+    assert (fused.lower(plan, inputs) is None) == (not plan.ops and not plan.loads)
+    ref = vpasm.run(program, attrs, consts, numerics=policy, backend="reference")
+    got = vpasm.run(program, attrs, consts, numerics=policy, backend="simd", jit="always",
+                    threads=2 if two_threads else 1)
     assert_same_bits(ref, got)
+    if policy == "spec":  # the kernel's software rounding, as where MXCSR is out of reach
+        assert_same_bits(ref, vpasm.run(program, attrs, consts, numerics=policy, jit="always",
+                                        hardware_rounding=False))
 
 
 @settings(max_examples=30, deadline=None)
-@given(programs_around(), st.integers(0, 2**32 - 1), st.booleans(), st.sampled_from([None, 8]))
-def test_segmented_plans_agree_with_reference_to_the_bit(program: vpasm.Program, seed: int,
-                                                         extremes: bool,
-                                                         chunk: int | None) -> None:
-    """Programs with a live EXP, LOG or LIT in the middle: kernels before and after a NumPy
-    step, chunk offsets and buffers between them."""
+@given(programs_around(), st.integers(0, 2**32 - 1), st.booleans(), st.sampled_from(POLICIES))
+def test_exp_log_and_lit_in_kernels_agree_with_reference_to_the_bit(
+        program: vpasm.Program, seed: int, extremes: bool, policy: str) -> None:
+    """Programs with a live EXP, LOG or LIT (any power, per vertex too) between other steps:
+    vpasm's own exp2/log2 give the kernel, the NumPy plan and the reference the same bits."""
     note(vpasm.format(program))
     rng = np.random.default_rng(seed)
     attrs, consts = random_inputs(rng, 37, extremes)
-    inputs = prepare(program, attrs, consts, None, "fast")
-    plan = simd.compiled(inputs)
-    assert fused.lower(plan, inputs) is not None or fused.lower_segments(plan) is not None
-    ref = vpasm.run(program, attrs, consts, numerics="fast", backend="reference")
-    options = {"chunk": chunk, "threads": 2} if chunk else {}
-    got = vpasm.run(program, attrs, consts, numerics="fast", backend="simd", jit="always",
-                    **options)
-    assert_same_bits(ref, got)
+    ref = vpasm.run(program, attrs, consts, numerics=policy, backend="reference")
+    for jit in ("always", "never"):
+        for hardware in (True, False) if policy == "spec" else (True,):
+            assert_same_bits(ref, vpasm.run(program, attrs, consts, numerics=policy, jit=jit,
+                                            threads=2, hardware_rounding=hardware))
 
 
 def test_lecture_program_on_two_threads_matches_both_other_tiers() -> None:
@@ -97,45 +97,36 @@ VERTEX_PROGRAMS = [p for p in sorted(PROGRAMS.glob("*.vp"))
                    if not p.read_text().startswith("!!VSP")]  # (state programs run once)
 
 
+@pytest.mark.parametrize("policy", POLICIES)
 @pytest.mark.parametrize("path", VERTEX_PROGRAMS, ids=lambda p: p.stem)
-def test_every_program_runs_fused(path: Path) -> None:
-    """Each program of programs/ lowers whole, or in segments around the steps NumPy keeps."""
+def test_every_program_runs_fused(path: Path, policy: str) -> None:
+    """Each program of programs/ lowers whole under every policy, with the reference's bits."""
     program = vpasm.parse(path.read_text())
     rng = np.random.default_rng(3)
     attrs, consts = random_inputs(rng, 64, True)
     consts[38] = (5.0, 0.0, 0.0, 0.0)  # an integer specular power, as lighting programs use
-    inputs = prepare(program, attrs, consts, None, "fast")
-    plan = simd.compiled(inputs)
-    whole = fused.lower(plan, inputs)
-    if whole is None:
-        assert {op.name for op in plan.ops} & set(NOT_LOWERED), f"{path.name} did not lower"
-        if fused.lower_segments(plan) is None:  # then no two neighbouring steps would fuse
-            names = [op.name for op in plan.ops]
-            assert all({a, b} & set(NOT_LOWERED) for a, b in pairwise(names)), names
-    ref = vpasm.run(program, attrs, consts, numerics="fast", backend="reference")
-    assert_same_bits(ref, vpasm.run(program, attrs, consts, numerics="fast", jit="always",
-                                    chunk=16, threads=2))
+    inputs = prepare(program, attrs, consts, None, policy)
+    assert fused.lower(simd.compiled(inputs), inputs) is not None, f"{path.name} did not lower"
+    ref = vpasm.run(program, attrs, consts, numerics=policy, backend="reference")
+    assert_same_bits(ref, vpasm.run(program, attrs, consts, numerics=policy, jit="always",
+                                    threads=2))
 
 
-def test_conformance_vectors_that_do_not_lower_all_need_numpy() -> None:
-    """Every fast conformance vector runs fused, whole or in segments (test_conformance's
-    simd_fused), unless its program is little more than what the kernels leave to NumPy."""
+def test_every_conformance_vector_lowers() -> None:
+    """Every conformance vector's plan with anything to run lowers whole, under each of its
+    policies (test_conformance's simd_fused runs them)."""
     count = 0
     for v in RUN:
-        if "fast" not in policies_of(v):
-            continue
-        attrs = {int(k): attribute(x) for k, x in v.get("attributes", {}).items()}
-        consts = {int(k): floats(x) for k, x in v.get("constants", {}).items()}
-        inputs = prepare(source(v), attrs, consts, list(v["expect"]), "fast")
-        plan = simd.compiled(inputs)
-        if not plan.ops and not plan.loads:
-            continue  # folded to constants: nothing to run
-        if fused.lower(plan, inputs) is not None or fused.lower_segments(plan) is not None:
+        for policy in policies_of(v):
+            attrs = {int(k): attribute(x) for k, x in v.get("attributes", {}).items()}
+            consts = {int(k): floats(x) for k, x in v.get("constants", {}).items()}
+            inputs = prepare(source(v), attrs, consts, list(v["expect"]), policy)
+            plan = simd.compiled(inputs)
+            if not plan.ops and not plan.loads:
+                continue  # folded to constants: nothing to run
+            assert fused.lower(plan, inputs) is not None, f"{v['id']} under {policy}"
             count += 1
-            continue
-        ops = {op.name for op in plan.ops}
-        assert ops & set(NOT_LOWERED), f"{v['id']}: not lowered, steps {sorted(ops)}"
-    assert count > 300, f"only {count} vectors lowered"
+    assert count > 900, f"only {count} vector runs lowered"
 
 
 def test_products_are_rounded_before_the_add() -> None:
@@ -150,45 +141,31 @@ def test_products_are_rounded_before_the_add() -> None:
     assert (out == np.float32(2.0**-11)).all()
 
 
-def test_plans_with_exp_log_or_a_per_vertex_power_keep_numpy_steps() -> None:
-    attrs = {"OPOS": np.ones((8, 4), np.float32), 3: np.full((8, 4), 2.5, np.float32)}
-    assert lowered("!!VP1.0\nEXP o[HPOS], v[3].x;\nEND\n", attrs, None) is None
-    assert lowered("!!VP1.0\nLIT o[HPOS], v[3];\nEND\n", attrs, None) is None
-    # Around such a step, the runs of two or more steps are kernels.
-    around = ("!!VP1.0\nMUL R0, v[3], c[0];\nADD R0, R0, v[3];\nLOG R1, R0.x;\n"
-              "MUL R1, R1, R0;\nADD o[HPOS], R1, v[3];\nEND\n")
-    inputs = prepare(around, attrs, {0: (3, 4, 5, 6)}, None, "fast")
-    plan = simd.compiled(inputs)
-    segmented = fused.lower_segments(plan)
-    assert segmented is not None and fused.lower(plan, inputs) is None
-    names = [op.name for op in plan.ops]
-    assert [(s.first, s.last) for s in segmented.segments] == [
-        (0, names.index("LOG")), (names.index("LOG") + 1, len(names))]
-    many = {"OPOS": np.ones((1000, 4), np.float32),
-            3: np.random.default_rng(0).normal(size=(1000, 4)).astype(np.float32)}
-    ref = vpasm.run(around, many, {0: (3, 4, 5, 6)}, numerics="fast", backend="reference")
-    assert_same_bits(ref, vpasm.run(around, many, {0: (3, 4, 5, 6)}, numerics="fast",
-                                    jit="always", chunk=64, threads=2))
-    # A constant integer power is multiplied out; a constant non-integer one needs exp2/log2
-    # unless the base is constant too.
-    lit = "!!VP1.0\nMOV R0, v[3];\nMOV R0.w, c[1].x;\nLIT o[HPOS], R0;\nEND\n"
-    assert lowered(lit, attrs, {1: (12.0, 0, 0, 0)}) is not None
-    assert lowered(lit, attrs, {1: (12.5, 0, 0, 0)}) is None
-    const_base = "!!VP1.0\nMOV R0, c[1];\nMOV R0.x, v[3].x;\nLIT o[HPOS], R0;\nEND\n"
-    kernel = lowered(const_base, attrs, {1: (1.0, 0.5, 0, 12.5)})
-    assert kernel is not None
-    ref = vpasm.run(const_base, attrs, {1: (1.0, 0.5, 0, 12.5)}, numerics="fast",
-                    backend="reference")
-    got = vpasm.run(const_base, attrs, {1: (1.0, 0.5, 0, 12.5)}, numerics="fast",
-                    jit="always")
-    assert_same_bits(ref, got)
-
-
-def test_spec_and_exact_keep_the_numpy_plan() -> None:
-    attrs, consts = sphere(64), LectureLighting().constants()
-    for policy in ("spec", "exact"):
-        inputs = prepare(LECTURE, attrs, consts, None, policy)
-        assert fused.lower(simd.compiled(inputs), inputs) is None
+@pytest.mark.parametrize("policy", POLICIES)
+def test_exp_log_and_every_lit_power_lower(policy: str) -> None:
+    """EXP, LOG and LIT with a per-vertex, a constant integer, a constant non-integer or a
+    folded power are kernel code under every policy, with the reference's bits."""
+    rng = np.random.default_rng(7)
+    attrs = {"OPOS": np.ones((1000, 4), np.float32),
+             3: (rng.normal(size=(1000, 4)) * 40).astype(np.float32)}
+    programs_ = [
+        ("!!VP1.0\nEXP o[HPOS], v[3].x;\nEND\n", {}),
+        ("!!VP1.0\nLOG o[HPOS], v[3].y;\nEND\n", {}),
+        ("!!VP1.0\nLIT o[HPOS], v[3];\nEND\n", {}),
+        ("!!VP1.0\nMOV R0, v[3];\nMOV R0.w, c[1].x;\nLIT o[HPOS], R0;\nEND\n",
+         {1: (12.0, 0, 0, 0)}),
+        ("!!VP1.0\nMOV R0, v[3];\nMOV R0.w, c[1].x;\nLIT o[HPOS], R0;\nEND\n",
+         {1: (-3.0, 0, 0, 0)}),
+        ("!!VP1.0\nMOV R0, v[3];\nMOV R0.w, c[1].x;\nLIT o[HPOS], R0;\nEND\n",
+         {1: (12.5, 0, 0, 0)}),
+        ("!!VP1.0\nMOV R0, c[1];\nMOV R0.x, v[3].x;\nLIT o[HPOS], R0;\nEND\n",
+         {1: (1.0, 0.5, 0, 12.5)}),
+    ]
+    for program, consts in programs_:
+        assert lowered(program, attrs, consts, policy=policy) is not None, program
+        ref = vpasm.run(program, attrs, consts, numerics=policy, backend="reference")
+        assert_same_bits(ref, vpasm.run(program, attrs, consts, numerics=policy,
+                                        jit="always"))
 
 
 def test_any_attribute_layout_and_dtype_gives_the_same_bits(tmp_path: Path) -> None:

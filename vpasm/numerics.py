@@ -96,6 +96,14 @@ _F64_INF_BITS = np.uint64(2047 << 52)
 _EXACT_FRAC_MAX = np.nextafter(1.0, 0.0)
 
 
+def _fm(name: str) -> Callable[..., Any]:
+    """vpasm's own float math (`vpasm.fmath`), as a NumPy ufunc: imported on first use, since
+    it brings numba in."""
+    from . import fmath
+
+    return fmath.ufunc(name)
+
+
 def quiet() -> np.errstate:
     """A context manager silencing NumPy floating point warnings (overflow, 0/0, ...): the
     machine raises no exceptions (§2.14.1.11), so neither should a simulated program."""
@@ -378,6 +386,25 @@ def _lit_power(lx: Array, y: Array, w: Array,
     return lz
 
 
+def _pow2_f32(fl: Array) -> Array:
+    """2^fl for integral float32 ``fl``, from the bits: a normal power down to 2^-126, a
+    denormal one down to 2^-149, 0 below, +Inf above 2^127, NaN for NaN (fast's EXP.x)."""
+    k = np.clip(np.nan_to_num(fl, nan=0.0), -150, 128).astype(np.int32)
+    normal = ((np.maximum(k, -126) + 127) << 23).astype(np.int32)
+    denormal = np.left_shift(np.int32(1), np.clip(k + 149, 0, 22), dtype=np.int32)
+    bits = np.where(k >= -126, normal, np.where(k >= -149, denormal, 0))
+    qx = bits.view(np.float32)
+    qx = np.where(k > 127, np.float32(np.inf), qx)
+    return np.where(np.isnan(fl), fl, qx).astype(np.float32)
+
+
+def _fast_pow(y: Array, w: Array) -> Array:
+    """fast's LIT power of a non-integer exponent: vpasm's float64 exp2(w * log2 y) (IEEE
+    product), rounded once to float32."""
+    return np.asarray(_fm("pow_64")(y.astype(np.float64), np.asarray(w, dtype=np.float64)),
+                      dtype=np.float32)
+
+
 def _log_parts(a: Array, qz: Array) -> tuple[Array, Array, Array]:
     """LOG's (Exponent, Mantissa, qz) of |t| = ``a`` with the §2.14.1.10.16 special values."""
     m, e = np.frexp(a)
@@ -656,7 +683,7 @@ class _Spec(Numerics):
             k = np.where(ok, fl, np.float32(0)).astype(np.int32)
             qx = ((k + 127) << 23).view(np.float32)
             qy = _rz_add(t, np.negative(fl))
-            appx = np.exp2(qy.astype(np.float64)).astype(np.float32)
+            appx = _fm("exp2_64")(qy.astype(np.float64)).astype(np.float32)
             qz = qx * appx
             _exp_specials(t, qx, qy, qz, fl < -126, fl > 127, canon=True)
         return _ret(qx, scalar), _ret(qy, scalar), _ret(qz, scalar)
@@ -667,7 +694,7 @@ class _Spec(Numerics):
         scalar, (t,) = _prep(_F32, x)
         with quiet():
             a = np.abs(_ftz32(t))
-            qz = np.log2(a.astype(np.float64)).astype(np.float32)
+            qz = _fm("log2_64")(a.astype(np.float64)).astype(np.float32)
             qx, qy, qz = _log_parts(a, qz)
             nan = np.isnan(a)
             for q in (qx, qy, qz):
@@ -684,7 +711,8 @@ class _Spec(Numerics):
 
             def power(yy: Array, ww: Array) -> Array:
                 _, yy, ww = _lit_clamp(tx[:0], _ftz32(yy), _ftz32(ww))
-                return _rn32(_powers(yy.astype(np.float64), ww.astype(np.float64), np.power))
+                return _rn32(_powers(yy.astype(np.float64), ww.astype(np.float64),
+                                     _fm("pow_64_zero_rule")))
 
             lx = _zero_where(tx, tx < 0)
             # Gathering the lit vertices pays for itself only when the power is a real pow.
@@ -773,15 +801,16 @@ class _Fast(Numerics):
         return np.floor(x, dtype=np.float32)
 
     def exp(self, x: Operand) -> tuple[Any, Any, Any]:
-        """EXP in float32: q.x = exp2(floor(t)) (gradual underflow, so underflow to zero starts
-        below -149), q.y = t - floor(t), q.z = q.x * exp2(q.y); the spec's special values
-        where q.x is 0 (underflow, -Inf) or +Inf (overflow, +Inf). NaN passes through."""
+        """EXP in float32: q.x = 2^floor(t) built from its bits (gradual underflow, so
+        underflow to zero starts below -149), q.y = t - floor(t), q.z = q.x * exp2(q.y) with
+        vpasm's own exp2 (`vpasm.fmath`); the spec's special values where q.x is 0
+        (underflow, -Inf) or +Inf (overflow, +Inf). NaN passes through."""
         scalar, (t,) = _prep(_F32, x)
         with quiet():
             fl = np.floor(t)
-            qx = np.exp2(fl)
+            qx = _pow2_f32(fl)
             qy = t - fl
-            qz = qx * np.exp2(qy)
+            qz = qx * _fm("exp2_32")(qy)
             _exp_specials(t, qx, qy, qz, qx == 0, np.isposinf(qx), canon=False)
         return _ret(qx, scalar), _ret(qy, scalar), _ret(qz, scalar)
 
@@ -791,21 +820,21 @@ class _Fast(Numerics):
         scalar, (t,) = _prep(_F32, x)
         with quiet():
             a = np.abs(t)
-            qx, qy, qz = _log_parts(a, np.log2(a))
+            qx, qy, qz = _log_parts(a, _fm("log2_32")(a))
         return _ret(qx, scalar), _ret(qy, scalar), _ret(qz, scalar)
 
     def lit(self, x: Operand, y: Operand, w: Operand) -> tuple[Any, Any]:
-        """LIT in float32: clamps, then x > 0 ? exp2(w * log2|y|) : 0, with y^0 = 1."""
+        """LIT in float32: clamps, then x > 0 ? |y|^w : 0, with y^0 = 1."""
         scalar, (tx, ty, tw) = _prep(_F32, x, y, w)
         with quiet():
             lx = _zero_where(tx, tx < 0)
 
             def power(yy: Array, ww: Array) -> Array:
                 # Integer powers multiplied out; others by the spec's own formula,
-                # EXP(w * LOG(y)), on float32 exp2/log2 (a little faster than powf and as
-                # accurate as LIT needs). w = 0 gives 1 for every base, as §2.14.1.10.17 notes.
+                # EXP(w * LOG(y)), on vpasm's float64 exp2/log2 (`vpasm.fmath`), rounded once
+                # to float32. w = 0 gives 1 for every base, as §2.14.1.10.17 notes.
                 _, yy, ww = _lit_clamp(lx[:0], yy, ww)
-                return _powers(yy, ww, lambda b, e: np.exp2(e * np.log2(b)))
+                return _powers(yy, ww, _fast_pow)
 
             # float32 exp2/log2 cost little more than the gathering would: no compaction.
             lz = _lit_power(lx, ty, tw, power, compact=False)
@@ -881,28 +910,34 @@ class _Exact(Numerics):
             qx = np.ldexp(1.0, k)
             # t - floor(t) can round up to 1.0 for tiny negative t: keep it in [0, 1).
             qy = np.minimum(t - fl, _EXACT_FRAC_MAX)
-            qz = qx * np.exp2(qy)
+            qz = qx * _fm("exp2_64")(qy)
             _exp_specials(t, qx, qy, qz, qx == 0, np.isposinf(qx), canon=True)
         return _ret(qx, scalar), _ret(qy, scalar), _ret(qz, scalar)
 
     def log(self, x: Operand) -> tuple[Any, Any, Any]:
-        """LOG in float64 (frexp, np.log2); denormals give exponents below -1022."""
+        """LOG in float64 (frexp, vpasm's own log2); denormals give exponents below -1022."""
         scalar, (t,) = _prep(_F64, x)
         with quiet():
             a = np.abs(t)
-            qx, qy, qz = _log_parts(a, np.log2(a))
+            qx, qy, qz = _log_parts(a, _fm("log2_64")(a))
             nan = np.isnan(a)
             for q in (qx, qy, qz):
                 _canon_nan(q, nan)
         return _ret(qx, scalar), _ret(qy, scalar), _ret(qz, scalar)
 
     def lit(self, x: Operand, y: Operand, w: Operand) -> tuple[Any, Any]:
-        """LIT in float64: the spec's clamps, x > 0 ? pow(|y|, w) : 0, NaN -> +NaN."""
+        """LIT in float64: the spec's clamps, x > 0 ? |y|^w : 0 (multiplied out for small
+        integer powers, else vpasm's own exp2(w * log2 y) with 0 * x = +0), NaN -> +NaN."""
         scalar, (tx, ty, tw) = _prep(_F64, x, y, w)
         with quiet():
-            tx, ty, tw = _lit_clamp(tx, ty, tw)
-            lz = _canon_nan(np.where(tx > 0, np.power(ty, tw), 0.0))
-            ly = _canon_nan(_widen(tx, lz.shape))
+            lx = _zero_where(tx, tx < 0)
+
+            def power(yy: Array, ww: Array) -> Array:
+                _, yy, ww = _lit_clamp(lx[:0], yy, ww)
+                return _powers(yy, ww, _fm("pow_64_zero_rule"))
+
+            lz = _canon_nan(_lit_power(lx, ty, tw, power, compact=False))
+            ly = _canon_nan(_widen(lx, lz.shape))
         return _ret(ly, scalar), _ret(lz, scalar)
 
 

@@ -161,14 +161,57 @@ def run(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
     current value; registers the program reads but nobody gives hold (0, 0, 0, 1).
     ``constants`` is {index: (x, y, z, w)} or a (96, 4) array. ``outputs`` names the output
     registers wanted (default: every one the program writes); only the instructions and
-    components they depend on are computed. Returns {"HPOS": (n, 4) array, ...}.
+    components they depend on are computed. ``out={"COL0": array, ...}`` fills the given
+    (n, 4) arrays of the policy dtype in place (see `output_buffers`). Returns {"HPOS": (n, 4)
+    array, ...}. Other keyword options go to the backend (simd: threads, chunk, jit,
+    hardware_rounding).
     """
     if backend not in BACKEND_NAMES:
         raise InputError(f"unknown backend {backend!r}; choose one of "
                          + ", ".join(BACKEND_NAMES))
+    out = options.pop("out", None)  # outputs without an array come back in new ones
     inputs = prepare(program, attributes, constants, outputs, numerics, n, options)
-    result = get_executor(backend)(inputs)
+    if out is not None:
+        buffers = output_buffers(out, inputs)
+        if backend == "simd":
+            inputs.options["out"] = buffers  # written in place by every simd tier
+        result = get_executor(backend)(inputs)
+        for k, buf in buffers.items():
+            if result[k] is not buf:
+                buf[...] = result[k]
+                result[k] = buf
+    else:
+        result = get_executor(backend)(inputs)
     return {OUTPUT_NAMES[k]: v for k, v in result.items()}
+
+
+def output_buffers(out: Any, inputs: RunInputs) -> dict[int, np.ndarray]:
+    """Check ``run(..., out={"COL0": array})``: for each named output, a writable C-contiguous
+    (n, 4) array of the policy's dtype, which the run fills in place (a caller running frame
+    after frame pays the first-touch page faults of its outputs once)."""
+    if not isinstance(out, Mapping):
+        raise InputError(f"out: expected a mapping of output names to arrays, not "
+                         f"{type(out).__name__}")
+    dtype = nm.get(inputs.numerics).dtype
+    buffers: dict[int, np.ndarray] = {}
+    for key, buf in out.items():
+        index = output_index(key)
+        name = f"out[{OUTPUT_NAMES[index]}]"
+        if index not in inputs.outputs:
+            raise InputError(f"{name}: o[{OUTPUT_NAMES[index]}] is not an output of this run")
+        if not isinstance(buf, np.ndarray):
+            raise InputError(f"{name}: expected a NumPy array, not {type(buf).__name__}")
+        if buf.shape != (inputs.n, 4) or buf.dtype != dtype:
+            raise InputError(f"{name}: expected a ({inputs.n}, 4) {dtype} array (the "
+                             f"{inputs.numerics} policy's), got {buf.shape} {buf.dtype}")
+        if not (buf.flags.c_contiguous and buf.flags.writeable and buf.dtype.isnative):
+            raise InputError(f"{name}: the array must be writable, C-contiguous and in the "
+                             "machine's byte order")
+        if any(np.may_share_memory(buf, other) for other in buffers.values()) or any(
+                np.may_share_memory(buf, a) for a in inputs.attributes.values()):
+            raise InputError(f"{name}: the array overlaps another output or an attribute")
+        buffers[index] = buf
+    return buffers
 
 
 def run_state_program(program: ProgramLike, constants: Any = None,

@@ -10,9 +10,11 @@ costs nothing unless it is used.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -68,6 +70,25 @@ def canonical_nans(results: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
         if nans.any():  # rare: skip the (slow, branchy) masked copy when there are none
             np.copyto(out, np.nan, where=nans)
     return results
+
+
+_T = TypeVar("_T")
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+_POOLS_LOCK = threading.Lock()
+
+
+def parallel(fn: Callable[[int], _T], count: int) -> list[_T]:
+    """``[fn(0), ..., fn(count - 1)]``, each call on its own worker thread of a pool kept for
+    the process (starting threads for every run costs about a millisecond, a sixth of a
+    million-vertex kernel). The caller's thread only waits, so ``count`` calls run at once."""
+    if count <= 1:
+        return [fn(0)] if count == 1 else []
+    with _POOLS_LOCK:
+        pool = _POOLS.get(count)
+        if pool is None:
+            pool = _POOLS[count] = ThreadPoolExecutor(count, thread_name_prefix="vpasm")
+    items: Iterable[int] = range(count)
+    return list(pool.map(fn, items))
 
 
 Executor = Callable[[RunInputs], dict[int, np.ndarray]]

@@ -9,14 +9,13 @@ no GIL (numba, ``nogil=True``). A whole-plan kernel needs no chunk buffers: noth
 the inputs and the outputs.
 
 The plan is the one the NumPy tier runs: the same liveness, CSE and constant folding, the same
-operations in the same order, each a float32 IEEE operation (round to nearest, no flush) with
-no contraction into fused multiply-adds and no reassociation (numba leaves fast-math off), so
-the two tiers agree to the bit; tests hold them (and `reference`) to it. Only ``fast`` is
-lowered. Steps without an exact scalar twin here -- EXP, LOG, and LIT with a per-vertex or
-non-integer power, whose float32 exp2/log2 are NumPy's loops (libm on some machines, SVML on
-others) -- stay NumPy calls: `lower` gives the whole-plan kernel where there is none, and
-`lower_segments` otherwise cuts the plan into kernels around them, which run chunk by chunk
-with the NumPy calls and exchange values with them through the chunk buffers.
+operations in the same order. Each step becomes a call of its scalar twin in `scalar`
+(``spec_add``, ``exact_lit``, ...), which does for one vertex what `vpasm.numerics` does for an
+array, in the CPU's default mode, with no contraction into fused multiply-adds and no
+reassociation (numba leaves fast-math off), and with vpasm's own exp2/log2 (`vpasm.fmath`);
+so the tiers agree to the bit under every policy, and tests hold them (and `reference`) to it.
+``spec``'s round-toward-zero is emulated exactly there (no rounding mode is switched), so a
+``spec`` kernel gives the same bits on any CPU.
 
 The loop's source is plain Python in numba's nopython subset, generated from the plan with
 every constant read from a table argument, so one compiled kernel serves every run of the same
@@ -36,21 +35,23 @@ import threading
 import types
 from collections import OrderedDict
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .. import numerics as nm
-from ..isa import NUM_PARAMS
-from . import RunInputs
+from . import RunInputs, parallel, scalar
 
 # Attribute dtypes the kernel reads (others keep the NumPy plan, which converts anything).
 _ATTRIBUTE_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
-_LOWERABLE = frozenset({"neg", "ADD", "SUB", "MUL", "MIN", "MAX", "SLT", "SGE", "ABS", "RCP",
-                        "RSQ", "RCC", "arl", "gather", "LIT"})
+# What a kernel's text depends on besides itself: the scalar twins and the float math it
+# calls. Their hash is part of every kernel's source, so a changed helper renames (and so
+# recompiles) every kernel instead of leaving numba's disk cache stale.
+_HELPERS = hashlib.sha256(b"".join(
+    (Path(__file__).resolve().parent.parent / rel).read_bytes()
+    for rel in ("backends/scalar.py", "fmath.py"))).hexdigest()[:16]
 
 
 class KernelWarning(RuntimeWarning):
@@ -64,10 +65,11 @@ def available() -> bool:
 
 @dataclass(frozen=True)
 class Lowered:
-    """A plan as a kernel: its source, the float32 table it reads by index, and its arguments."""
+    """A plan as a kernel: its source, the table of constants it reads by index (policy
+    dtype), and its arguments."""
 
     source: str
-    table: np.ndarray  # float32: constants, folded values, 0, 1, the canonical NaN
+    table: np.ndarray  # constants, folded values, 0, 1, the canonical NaN
     attributes: tuple[int, ...]  # attribute registers, in argument order
     columns: tuple[np.ndarray, ...]  # c[] component columns read relative to A0
     outputs: tuple[int, ...]  # output registers, in argument order
@@ -77,20 +79,38 @@ class Lowered:
         return hashlib.sha256(self.source.encode()).hexdigest()[:24]
 
 
-class _Source:
-    """Builds a kernel's text: a prologue of table reads, then the loop body."""
+@dataclass
+class _Item:
+    """A piece of a kernel's body: its lines, the locals it reads and writes, and the mode it
+    must run in ("rz": the CPU's round-toward-zero + FTZ + DAZ mode; None: either)."""
 
-    def __init__(self) -> None:
-        self.table: list[np.float32] = []
+    mode: str | None
+    reads: tuple[str, ...]
+    writes: tuple[str, ...]
+    lines: list[str] = field(default_factory=list)
+
+
+class _Source:
+    """Builds a kernel's text: a prologue of table reads, then the loops over each block."""
+
+    def __init__(self, policy: nm.Numerics, hardware: bool = False) -> None:
+        self.policy = policy.name
+        self.dtype = policy.dtype
+        self.hardware = hardware  # spec's add/sub/mul on the CPU's round-toward-zero mode
+        self.table: list[Any] = []
         self.index: dict[bytes, int] = {}
-        self.body: list[str] = []
+        self.items: list[_Item] = []
+        self.loads: list[str] = []  # raw attribute reads, AoS -> scratch columns
+        self.stores: list[tuple[str, str]] = []  # (output element, scratch column or value)
+        self.ints: set[str] = set()  # locals that hold A0 (int32)
         self.columns: list[np.ndarray] = []  # c[] columns read relative to A0: g0, g1, ...
         self.zero, self.one = self.const(0.0), self.const(1.0)
         self.nan = self.const(nm.CANONICAL_NAN)
 
     def const(self, value: Any) -> str:
-        """A local name for a float32 constant (its bits, NaN payloads and zero signs kept)."""
-        v = np.float32(value)
+        """A local name for a constant of the policy dtype (its bits, NaN payloads and zero
+        signs kept)."""
+        v = np.asarray(value).astype(self.dtype)[()]
         key = v.tobytes()
         if key not in self.index:
             self.index[key] = len(self.table)
@@ -102,8 +122,12 @@ class _Source:
             self.columns.append(column)
         return f"g{next(j for j, c in enumerate(self.columns) if c is column)}"
 
+    def begin(self, reads: tuple[str, ...], writes: tuple[str, ...],
+              mode: str | None = None) -> None:
+        self.items.append(_Item(mode, reads, writes))
+
     def line(self, text: str) -> None:
-        self.body.append(text)
+        self.items[-1].lines.append(text)
 
     def val(self, v: Any) -> str:
         """The kernel's name for a plan operand: a table local or a buffer's local."""
@@ -115,225 +139,228 @@ class _Source:
             return f"b{v.id}"
         raise AssertionError(f"unexpected plan operand {v!r}")
 
+    def fn(self, step: str) -> str | None:
+        """The scalar twin of plan step ``step`` under this policy (`scalar`), if any: under
+        ``spec`` on the hardware mode, the hardware one where the step has one."""
+        names = [f"{self.policy}_{step.lower()}"]
+        if self.hardware:
+            names.insert(0, f"spec_hw_{step.lower()}")
+        return next((f"S.{n}" for n in names if hasattr(scalar, n)), None)
+
+    def load(self, name: str, expr: str, condition: str) -> None:
+        """Local ``name`` = ``condition`` of ``expr`` (an attribute element at vertex ``i``),
+        read through a scratch column that the block's first loop fills."""
+        self.loads.append(expr)
+        self.begin((), (name,))
+        self.line(f"{name} = {condition.format(f's[{(len(self.loads) - 1) * BLOCK} + j]')}")
+
+    def store(self, target: str, value: str, reads: tuple[str, ...]) -> None:
+        """Output element ``target`` (at vertex ``i``) gets ``value``: a per-vertex value (one
+        that ``reads`` locals) goes through a scratch column, a constant is written
+        directly."""
+        if not reads:
+            self.stores.append((target, value))
+            return
+        col = f"o_{len(self.stores)}"
+        self.begin(reads, (col,))
+        self.line(f"{col} = {value}")
+        self.stores.append((target, col))
+
+    def _loops(self) -> list[list[_Item]]:
+        """The items in runs of one mode: each run becomes a loop over the block."""
+        loops: list[list[_Item]] = []
+        mode: str | None = None
+        for item in self.items:
+            if loops and (item.mode is None or item.mode == mode or mode is None):
+                loops[-1].append(item)
+                mode = mode or item.mode
+            else:
+                loops.append([item])
+                mode = item.mode
+        return loops
+
     def text(self, data_args: list[str]) -> str:
+        """The kernel: vertices in blocks of BLOCK. Per block, the attributes are read into
+        scratch columns, the body runs over the block reading and writing only contiguous
+        scratch columns (so LLVM vectorises it: every access is unit-stride into one array at
+        constant offsets), and the outputs are written from them. Under spec on the hardware
+        mode, the body is cut into loops of one rounding mode each, the CPU switched between
+        them; values that cross from one loop to another go through scratch columns too."""
+        loops = self._loops()
+        defined_in: dict[str, int] = {}
+        crossing: list[str] = []  # locals read in a later loop than the one defining them
+        for n, items in enumerate(loops):
+            for item in items:
+                for r in item.reads:
+                    if defined_in.get(r, n) != n and r not in crossing:
+                        crossing.append(r)
+                for w in item.writes:
+                    defined_in.setdefault(w, n)
+        outs = [t for _, t in self.stores if t.startswith("o_")]
+        floats = [c for c in [*crossing, *outs] if c not in self.ints]
+        ints = [c for c in crossing if c in self.ints]
+        col = {c: len(self.loads) + j for j, c in enumerate(floats)}
+        icol = {c: j for j, c in enumerate(ints)}
+
+        def ref(c: str) -> str:
+            return f"si[{icol[c] * BLOCK} + j]" if c in icol else f"s[{col[c] * BLOCK} + j]"
+
         args = ["start", "stop", "k", *(f"g{j}" for j in range(len(self.columns))), *data_args]
-        return "\n".join([f"def kernel({', '.join(args)}):",
-                          *(f"    k{j} = k[{j}]" for j in range(len(self.table))),
-                          "    for i in range(start, stop):",
-                          *(f"        {line}" for line in self.body or ["pass"]), ""])
+        dtype = "np.float64" if self.dtype == np.float64 else "np.float32"
+        lines = [f"# helpers {_HELPERS}", f"def kernel({', '.join(args)}):",
+                 *(f"    k{j} = k[{j}]" for j in range(len(self.table))),
+                 f"    s = np.empty({max(1, len(self.loads) + len(floats)) * BLOCK}, {dtype})"]
+        if ints:
+            lines.append(f"    si = np.empty({len(ints) * BLOCK}, np.int32)")
+        if any(item.mode == "rz" for item in self.items):
+            lines.append("    default = S.get_mxcsr()")
+        lines += [f"    for first in range(start, stop, {BLOCK}):",
+                  f"        m = min({BLOCK}, stop - first)"]
+        if self.loads:
+            lines += ["        for j in range(m):", "            i = first + j",
+                      *(f"            s[{c * BLOCK} + j] = {e}" for c, e in enumerate(self.loads))]
+        for n, items in enumerate(loops):
+            rz = any(item.mode == "rz" for item in items)
+            if rz:
+                lines.append("        S.set_mxcsr(S.toward_zero(default))")
+            reads = [c for c in crossing if defined_in[c] < n and any(
+                c in item.reads for item in items)]
+            writes = [c for item in items for c in item.writes
+                      if (c in crossing and defined_in[c] == n) or c in outs]
+            lines += ["        for j in range(m):",
+                      *(f"            {c} = {ref(c)}" for c in reads),
+                      *(f"            {ln}" for item in items for ln in item.lines),
+                      *(f"            {ref(c)} = {c}" for c in writes)]
+            if rz:
+                lines.append("        S.set_mxcsr(default)")
+        if self.stores:
+            lines += ["        for j in range(m):", "            i = first + j",
+                      *(f"            {t} = {ref(v) if v in col else v}"
+                        for t, v in self.stores)]
+        return "\n".join([*lines, ""])
 
     def lowered(self, data_args: list[str], attributes: tuple[int, ...] = (),
                 outputs: tuple[int, ...] = ()) -> Lowered:
-        return Lowered(self.text(data_args), np.array(self.table, dtype=np.float32),
+        return Lowered(self.text(data_args), np.array(self.table, dtype=self.dtype),
                        attributes, tuple(self.columns), outputs)
 
 
-def accepts(fused: Lowered | Segmented, inputs: RunInputs) -> bool:
-    """Whether the kernels can read this run's attributes: native float32 or float64 (others,
+def accepts(fused: Lowered, inputs: RunInputs) -> bool:
+    """Whether the kernel can read this run's attributes: native float32 or float64 (others,
     float16 or big-endian say, run on the NumPy plan, which converts anything)."""
-    kernels = [fused] if isinstance(fused, Lowered) else [s.lowered for s in fused.segments]
-    return all(inputs.attributes[a].dtype in _ATTRIBUTE_DTYPES
-               for k in kernels for a in k.attributes)
+    return all(inputs.attributes[a].dtype in _ATTRIBUTE_DTYPES for a in fused.attributes)
 
 
-def _plain(plan: Any) -> bool:
-    """Whether ``plan`` is one the fused tier may run at all (fast, software arithmetic)."""
-    return plan.numerics.name == "fast" and not plan.hardware and not plan.condition_loads
+# Under spec on the CPU's round-toward-zero mode: the steps that run in it (their hardware
+# twins round as §2.14.1.11 asks), and those that must not (they round to nearest).
+_RZ_STEPS = frozenset({"ADD", "SUB", "MUL"})
+_RN_STEPS = frozenset({"RCP", "RSQ", "RCC", "EXP", "LOG", "LIT"})
+
+
+def hardware_mode() -> bool:
+    """Whether spec kernels may run their adds and multiplies on the CPU's round-toward-zero
+    + FTZ + DAZ mode: x86-64, whose MXCSR the kernels set (`scalar.set_mxcsr`), and a probe
+    kernel that gives the NV2A's answers there. Elsewhere spec kernels emulate the rounding
+    (`scalar.spec_add`), with the same bits."""
+    return scalar.hardware_mode()
+
+
+# An attribute element as the scratch column holds it (conditioned in the block's first loop,
+# which runs in the default mode: under DAZ, LLVM's own rewriting of the denormal test into a
+# float compare would see a denormal as zero), then as the body takes it in.
+_RAW = {"spec": "S.spec_condition(np.float32({}))", "fast": "np.float32({})",
+        "exact": "np.float64({})"}
+_CONDITION = {"spec": "{}", "fast": "{}", "exact": "{}"}
+#: Vertices per block of a kernel: its scratch columns (one per attribute component read and
+#: per output component computed, a few KiB each) stay in L1.
+BLOCK = 256
 
 
 def lower(plan: Any, inputs: RunInputs) -> Lowered | None:
-    """The whole-plan kernel for ``plan`` (a `simd.Plan`): attributes in, outputs out, every
-    step inside. None where some step has no exact scalar twin here (see the module
-    docstring) or where there is nothing to run. (Whether a run's attributes suit it is
-    `accepts`: a plan serves every attribute dtype.)"""
-    if not _plain(plan) or any(op.name not in _LOWERABLE for op in plan.ops):
-        return None
+    """The kernel for ``plan`` (a `simd.Plan`, any policy): attributes in, outputs out, every
+    step inside. None where there is nothing to run (a plan of constants only costs NumPy
+    nothing). (Whether a run's attributes suit it is `accepts`: a plan serves every attribute
+    dtype.)"""
     if not (plan.ops or plan.loads):
-        return None  # (a plan of constants only costs NumPy nothing)
-    from .simd import Const
+        return None
+    from .simd import Buf, Const
 
     attrs = tuple(sorted({attr for _, attr, _ in plan.loads}))
-    src = _Source()
+    src = _Source(plan.numerics, hardware=plan.hardware and hardware_mode())
     for buf, attr, comp in plan.loads:
-        src.line(f"b{buf} = np.float32(a{attrs.index(attr)}[i, {comp}])")
+        src.load(f"b{buf}", _RAW[src.policy].format(f"a{attrs.index(attr)}[i, {comp}]"),
+                 _CONDITION[src.policy])
+    src.ints = {f"b{b}" for b in plan.int_bufs}
     for op in plan.ops:
-        if not _step(src, op):
-            return None
+        mode = None
+        if src.hardware:
+            mode = "rz" if op.name in _RZ_STEPS else ("rn" if op.name in _RN_STEPS else None)
+        src.begin(tuple(f"b{a.id}" for a in op.args if isinstance(a, Buf)),
+                  tuple(f"b{b}" for b in op.outs), mode)
+        _step(src, op)
     outputs = tuple(plan.results)
+    canonical = src.policy == "fast"  # backends.canonical_nans (spec, exact: already are)
     for j, o in enumerate(outputs):
         for c, v in enumerate(plan.results[o]):
+            target = f"o{j}[i, {c}]"
             if isinstance(v, Const):
-                x = np.float32(v.value)
-                src.line(f"o{j}[i, {c}] = {src.nan if np.isnan(x) else src.const(x)}")
+                x = np.asarray(v.value)
+                src.store(target, src.nan if canonical and np.isnan(x) else src.const(x), ())
+            elif canonical:
+                src.store(target, f"b{v.id} if b{v.id} == b{v.id} else {src.nan}", (f"b{v.id}",))
             else:
-                # backends.canonical_nans: every NaN output is the canonical +NaN.
-                src.line(f"o{j}[i, {c}] = b{v.id} if b{v.id} == b{v.id} else {src.nan}")
+                src.store(target, f"b{v.id}", (f"b{v.id}",))
     return src.lowered([*(f"a{j}" for j in range(len(attrs))),
                         *(f"o{j}" for j in range(len(outputs)))], attrs, outputs)
 
 
-@dataclass(frozen=True)
-class Segment:
-    """Plan steps ``ops[first:last]`` as one kernel over a chunk, ``kernel(start, stop, k,
-    g..., a..., i..., o..., r...)`` for vertices ``start:stop``: it reads attributes ``a``
-    straight from their arrays and the chunk buffers ``ins`` (``i``, made by NumPy steps), and
-    writes the chunk buffers ``outs`` (``o``, read by later steps) and the output components
-    ``stores`` (into the result arrays ``r``, ``lowered.outputs``)."""
-
-    first: int
-    last: int
-    lowered: Lowered
-    ins: tuple[int, ...]
-    outs: tuple[int, ...]
-    stores: tuple[tuple[int, int], ...]  # (output register, component)
-
-
-@dataclass(frozen=True)
-class Segmented:
-    """A plan that does not lower whole: its fusable runs, and what the NumPy side still does
-    (the attribute loads its own steps or outputs need; the output components it stores)."""
-
-    segments: tuple[Segment, ...]
-    loads: frozenset[int]  # attribute buffers still loaded into chunk buffers
-    stored: frozenset[tuple[int, int]]  # output components the kernels write
-
-
-def lower_segments(plan: Any) -> Segmented | None:
-    """The maximal runs of two or more lowerable steps of a plan that does not lower whole,
-    each a `Segment`; the steps between (EXP, LOG, LIT with a per-vertex or non-integer power)
-    stay NumPy calls on the chunk buffers. None when there is no such run."""
-    from .simd import Buf
-
-    if not _plain(plan):
-        return None
-    ok = [op.name in _LOWERABLE and _step(_Source(), op) for op in plan.ops]
-    runs, k = [], 0
-    while k < len(ok):
-        first = k
-        while k < len(ok) and ok[k]:
-            k += 1
-        if k - first >= 2:
-            runs.append((first, k))
-        k = max(k, first + 1)
-    if not runs:
-        return None
-    loaded = {buf: (attr, comp) for buf, attr, comp in plan.loads}
-    in_segment = {j for first, last in runs for j in range(first, last)}
-    numpy_reads = {a.id for j, op in enumerate(plan.ops) if j not in in_segment
-                   for a in op.args if isinstance(a, Buf)}
-    result_bufs = {(o, c): v.id for o, vals in plan.results.items()
-                   for c, v in enumerate(vals) if isinstance(v, Buf)}
-    later_reads: dict[int, int] = {}  # buffer -> index of its last reader
-    for j, op in enumerate(plan.ops):
-        for a in op.args:
-            if isinstance(a, Buf):
-                later_reads[a.id] = j
-    segments = []
-    for first, last in runs:
-        ops = plan.ops[first:last]
-        made = [b for op in ops for b in op.outs]
-        read = list(dict.fromkeys(a.id for op in ops for a in op.args if isinstance(a, Buf)))
-        attrs = tuple(sorted({loaded[b][0] for b in read if b in loaded}))
-        ins = tuple(b for b in read if b not in made and b not in loaded)
-        outs = tuple(b for b in made if later_reads.get(b, -1) >= last)
-        stores = tuple(oc for oc, b in result_bufs.items() if b in made)
-        outputs = tuple(dict.fromkeys(o for o, _ in stores))
-        src = _Source()
-        src.line("j = i - start")
-        for b in read:
-            if b in loaded:
-                attr, comp = loaded[b]
-                src.line(f"b{b} = np.float32(a{attrs.index(attr)}[i, {comp}])")
-            elif b in ins:
-                src.line(f"b{b} = i{ins.index(b)}[j]")
-        for op in ops:
-            _step(src, op)
-        for n, b in enumerate(outs):
-            src.line(f"o{n}[j] = b{b}")
-        for o, c in stores:
-            src.line(f"r{outputs.index(o)}[i, {c}] = b{result_bufs[(o, c)]}")
-        lowered = src.lowered([*(f"a{n}" for n in range(len(attrs))),
-                               *(f"i{n}" for n in range(len(ins))),
-                               *(f"o{n}" for n in range(len(outs))),
-                               *(f"r{n}" for n in range(len(outputs)))], attrs, outputs)
-        segments.append(Segment(first, last, lowered, ins, outs, stores))
-    keep = frozenset(b for b in loaded if b in numpy_reads or b in result_bufs.values())
-    stored = frozenset(oc for seg in segments for oc in seg.stores)
-    return Segmented(tuple(segments), keep, stored)
-
-
-def _step(src: _Source, op: Any) -> bool:
-    """Append the scalar twin of plan step ``op`` (numerics._Fast's definition); False if it
-    has none."""
-    out = [f"b{b}" for b in op.outs]
-    name, zero, one = op.name, src.zero, src.one
-    if name == "gather":  # simd._gather: reads outside 0..95 give 0 (§2.14.1.9)
+def _step(src: _Source, op: Any) -> None:
+    """Append plan step ``op`` as a call of its scalar twin (`scalar`)."""
+    out = ", ".join(f"b{b}" for b in op.outs)
+    if op.name == "gather":  # simd._gather: reads outside 0..95 give 0 (§2.14.1.9)
         a0, offset, column = op.args
-        addr = f"{src.val(a0)} + {int(offset)}"
-        src.line(f"{out[0]} = {src.column(column)}[{addr}] if 0 <= {addr} < {NUM_PARAMS} "
-                 f"else {zero}")
-        return True
-    if name == "LIT":
-        return _lit(src, op, out)
-    x = [src.val(a) for a in op.args]
-    binary = {"ADD": "{0} + {1}", "SUB": "{0} - {1}", "MUL": "{0} * {1}",
-              # np.minimum/np.maximum: a NaN operand gives NaN; between equal values (-0 and
-              # +0) the second operand.
-              "MIN": "{0} if ({0} < {1} or {0} != {0}) else {1}",
-              "MAX": "{0} if ({0} > {1} or {0} != {0}) else {1}",
-              "SLT": "{2} if {0} < {1} else {3}", "SGE": "{2} if {0} >= {1} else {3}"}
-    if name in binary:
-        src.line(f"{out[0]} = " + binary[name].format(x[0], x[1], one, zero))
-    elif name == "neg":
-        src.line(f"{out[0]} = -{x[0]}")
-    elif name == "ABS":
-        src.line(f"{out[0]} = abs({x[0]})")
-    elif name == "RCP":
-        src.line(f"{out[0]} = {one} / {x[0]}")
-    elif name == "RSQ":
-        src.line(f"{out[0]} = {one} / np.sqrt(abs({x[0]}))")
-    elif name == "RCC":  # RCP, then numerics._rcc_clamp (NaN passes both comparisons)
-        lo, hi = src.const(nm.RCC_MIN), src.const(nm.RCC_MAX)
-        u, m = f"{out[0]}_u", f"{out[0]}_m"
-        src.line(f"{u} = {one} / {x[0]}")
-        src.line(f"{m} = abs({u})")
-        src.line(f"{m} = {lo} if {m} < {lo} else ({hi} if {m} > {hi} else {m})")
-        src.line(f"{out[0]} = np.float32(math.copysign({m}, {u}))")
-    elif name == "arl":  # numerics._arl_from_floor: clamped to [-256, 256], NaN -> 256
-        f = f"{out[0]}_f"
-        src.line(f"{f} = np.floor({x[0]})")
-        src.line(f"{out[0]} = {nm.ARL_MAX} if {f} != {f} else ({nm.ARL_MIN} if {f} < "
-                 f"{nm.ARL_MIN} else ({nm.ARL_MAX} if {f} > {nm.ARL_MAX} else int({f})))")
-    else:
-        return False
-    return True
+        width = 64 if src.dtype == np.float64 else 32
+        src.line(f"{out} = S.gather{width}({src.column(column)}, {src.val(a0)}, "
+                 f"np.int32({int(offset)}))")
+        return
+    if op.name == "LIT" and _lit(src, op):
+        return
+    fn = src.fn(op.name)
+    if fn is None:
+        raise AssertionError(f"no scalar twin of plan step {op.name!r} under {src.policy}")
+    src.line(f"{out} = {fn}({', '.join(src.val(a) for a in op.args)})")
 
 
-def _lit(src: _Source, op: Any, out: list[str]) -> bool:
-    """numerics._Fast.lit where the power is a compile-time constant: multiplied out for an
-    integer power (numerics.int_power_steps), or, with a constant base too, folded."""
+_LIT_ROUND = {"fast": "{}", "spec": "S.spec_round({})", "exact": "S.canon64({})"}
+
+
+def _lit(src: _Source, op: Any) -> bool:
+    """LIT where the power is a compile-time constant: the multiplies of an integer power
+    written out (numerics.int_power_steps), or, with a constant base too, folded. False for
+    a per-vertex power (the step is then one call of the policy's ``lit``)."""
     from .simd import Const
 
     x, y, w = op.args
-    zero, one, val = src.zero, src.one, src.val
     if not isinstance(w, Const):
         return False
-    ly, lz = out
-    # Destination.y: t.x with negative values (not -0) replaced by +0 (numerics._zero_where).
-    src.line(f"{ly} = {zero} if {val(x)} < {zero} else {val(x)}")
-    if isinstance(y, Const):
-        # The power depends on the constants only: LIT at x = 1 gives it.
-        power = nm.FAST.lit(np.float32(1.0), y.value, w.value)[1]
-        src.line(f"{lz} = {src.const(power)} if {ly} > {zero} else {zero}")
+    p, zero, one = src.policy, src.zero, src.one
+    ly, lz = (f"b{b}" for b in op.outs)
+    src.line(f"{ly} = S.{p}_lit_y({src.val(x)})")
+    if isinstance(y, Const):  # the power depends on the constants only: LIT at x = 1 has it
+        power = src.const(nm.get(p).lit(src.dtype.type(1.0), y.value, w.value)[1])
+        src.line(f"{lz} = {power} if {ly} > {zero} else {zero}")
         return True
-    _, _, wc = nm._lit_clamp(np.zeros(0, np.float32), np.zeros(0, np.float32),
-                             np.asarray(w.value, dtype=np.float32).reshape(1))
+    _, _, wc = nm._lit_clamp(np.zeros(0, src.dtype), np.zeros(0, src.dtype),
+                             np.asarray(w.value, dtype=src.dtype).reshape(1))
     k = float(wc[0])
-    if not nm._is_small_integer(k):
-        return False  # exp2(w * log2(y)): NumPy's float32 loops, not libm's
-    # numerics._lit_clamp: y < 0 (not -0) -> +0, then |y|.
     base = f"{lz}_p0"
-    src.line(f"{base} = abs({zero} if {val(y)} < {zero} else {val(y)})")
+    src.line(f"{base} = S.{p}_lit_base({src.val(y)})")
+    if not nm._is_small_integer(k):
+        # Computed for every vertex, then selected: a conditional call would keep LLVM from
+        # vectorising the loop (its table reads cannot be predicated).
+        src.line(f"{lz}_g = S.{p}_lit_general({base}, {src.val(w)})")
+        src.line(f"{lz} = {lz}_g if {ly} > {zero} else {zero}")
+        return True
     steps, result = nm.int_power_steps(int(k))
     names = [base]
     for j, (a, b) in enumerate(steps, start=1):
@@ -341,10 +368,10 @@ def _lit(src: _Source, op: Any, out: list[str]) -> bool:
         src.line(f"{names[j]} = {names[a]} * {names[b]}")
     if result < 0:
         power_text = one  # y^0 = 1 for every y, NaN included (§2.14.1.10.17)
-    elif k < 0:
-        power_text = f"{one} / {names[result]}"
     else:
-        power_text = names[result]
+        width = 32 if p == "fast" else 64  # the dtype LIT's power is multiplied out in
+        r = f"S.recip{width}({names[result]})" if k < 0 else names[result]
+        power_text = _LIT_ROUND[p].format(r)
     src.line(f"{lz} = {power_text} if {ly} > {zero} else {zero}")
     return True
 
@@ -376,7 +403,7 @@ def cache_dir() -> Path | None:
 
 
 _PREAMBLE = '"""A vpasm kernel, generated from a compiled plan (vpasm.backends.fused)."""\n' \
-            "import math\n\nimport numpy as np\n\n\n"
+            "import numpy as np\n\nfrom vpasm.backends import scalar as S\n\n\n"
 
 
 def _module(lowered: Lowered) -> tuple[Callable[..., None], bool]:
@@ -431,8 +458,9 @@ def kernel(lowered: Lowered) -> Callable[..., None]:
 
 def execute(lowered: Lowered, inputs: RunInputs, results: dict[int, np.ndarray],
             threads: int) -> None:
-    """Run the kernel over all ``inputs.n`` vertices into ``results`` (one (n, 4) float32
-    array per output, every column written), ``threads`` contiguous shares in parallel."""
+    """Run the kernel over all ``inputs.n`` vertices into ``results`` (one (n, 4) array of
+    the policy dtype per output, every column written), ``threads`` contiguous shares in
+    parallel."""
     fn = kernel(lowered)
     args = (lowered.table, *lowered.columns, *(inputs.attributes[a] for a in lowered.attributes),
             *(results[o] for o in lowered.outputs))
@@ -443,5 +471,4 @@ def execute(lowered: Lowered, inputs: RunInputs, results: dict[int, np.ndarray],
         fn(0, n, *args)
         return
     bounds = [n * t // threads for t in range(threads + 1)]
-    with ThreadPoolExecutor(threads) as pool:
-        list(pool.map(lambda t: fn(bounds[t], bounds[t + 1], *args), range(threads)))
+    parallel(lambda t: fn(bounds[t], bounds[t + 1], *args), threads)

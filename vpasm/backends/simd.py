@@ -25,7 +25,6 @@ import threading
 import warnings
 from collections import OrderedDict
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
@@ -38,7 +37,7 @@ from ..analysis import live_masks, needed_slots
 from ..errors import InputError
 from ..ir import Program, RegFile, SrcReg
 from ..isa import NUM_PARAMS
-from . import RunInputs, canonical_nans, default_component
+from . import RunInputs, canonical_nans, default_component, parallel
 
 # Vertices per chunk (measured on the lecture program, 2-core x86-64): one thread is fastest
 # with chunks whose ~12 live buffers stay in L2/L3; several threads need longer NumPy calls,
@@ -96,8 +95,8 @@ class Plan:
     int_bufs: set[int] = field(default_factory=set)  # buffers holding A0 (int32)
     condition_loads: bool = False  # spec: flush denormal inputs as they are loaded
     hardware: bool = False  # spec's add/mul on the CPU's round-toward-zero mode (fpenv)
-    # The fused tier's form of the plan: fused.Lowered or fused.Segmented, False when there is
-    # none (or a kernel failed), None before lowering (see _tier).
+    # The fused tier's form of the plan: a fused.Lowered, False when there is none (or a
+    # kernel failed), None before lowering (see _tier).
     fused: Any = None
 
 
@@ -391,14 +390,10 @@ class _Linked:
     """A plan bound to one thread's buffers for chunks of ``m`` vertices: every step becomes a
     call with its operands already resolved (a functools.partial where NumPy writes into
     ``out=``), so running a chunk costs one Python call per step and holds the GIL as little
-    as possible. With ``segmented`` (a `fused.Segmented`), each fusable run of steps is one
-    call of its compiled kernel instead, reading ``attributes`` and writing ``results``
-    directly."""
+    as possible."""
 
     def __init__(self, plan: Plan, m: int, store: list[np.ndarray],
-                 switch: fpenv.Switch | None, segmented: Any = None,
-                 attributes: dict[int, np.ndarray] | None = None,
-                 results: dict[int, np.ndarray] | None = None) -> None:
+                 switch: fpenv.Switch | None) -> None:
         bufs = [b[:m] for b in store]
         ints: dict[int, np.ndarray] = {b: np.empty(m, dtype=np.int32) for b in plan.int_bufs}
 
@@ -412,52 +407,25 @@ class _Linked:
         def dest(buf: int) -> np.ndarray:
             return ints[buf] if buf in ints else bufs[plan.slots[buf]]
 
-        loads = plan.loads if segmented is None else [
-            ld for ld in plan.loads if ld[0] in segmented.loads]
-        self.loads = [(bufs[plan.slots[b]], attr, comp) for b, attr, comp in loads]
-        # (step, whether it takes the chunk's vertex range: the fused kernels do)
-        self.steps: list[tuple[Callable[..., Any], bool]] = []
-        runs = {seg.first: seg for seg in segmented.segments} if segmented else {}
+        self.loads = [(bufs[plan.slots[b]], attr, comp) for b, attr, comp in plan.loads]
+        self.steps: list[Callable[[], Any]] = []
         mode = False
-        skip_to = 0
-        for k, op in enumerate(plan.ops):
-            if k < skip_to:
-                continue
-            if k in runs:
-                seg = runs[k]
-                skip_to = seg.last
-                self.steps.append((self._kernel_step(seg, ref, dest, attributes or {},
-                                                     results or {}), True))
-                continue
+        for op in plan.ops:
             if switch is not None and op.rz != mode:
-                self.steps.append((switch.spec if op.rz else switch.default, False))
+                self.steps.append(switch.spec if op.rz else switch.default)
                 mode = op.rz
             args = tuple(ref(a) for a in op.args)
             outs = tuple(dest(b) for b in op.outs)
             if op.takes_out:
-                self.steps.append((partial(op.fn, *args, out=outs[0]), False))
+                self.steps.append(partial(op.fn, *args, out=outs[0]))
             elif len(outs) == 1:
-                self.steps.append((partial(_into, outs[0], op.fn, args), False))
+                self.steps.append(partial(_into, outs[0], op.fn, args))
             else:
-                self.steps.append((partial(_into_many, outs, op.fn, args), False))
+                self.steps.append(partial(_into_many, outs, op.fn, args))
         if switch is not None and mode:
-            self.steps.append((switch.default, False))
-        stored = segmented.stored if segmented else frozenset()
+            self.steps.append(switch.default)
         self.stores = [(o, c, ref(v)) for o, vals in plan.results.items()
-                       for c, v in enumerate(vals) if isinstance(v, Buf) and (o, c) not in stored]
-
-    @staticmethod
-    def _kernel_step(seg: Any, ref: Callable[[Any], Any], dest: Callable[[int], np.ndarray],
-                     attributes: dict[int, np.ndarray], results: dict[int, np.ndarray]
-                     ) -> Callable[[int, int], None]:
-        from . import fused
-
-        low = seg.lowered
-        fn = fused.kernel(low)
-        args = (low.table, *low.columns, *(attributes[a] for a in low.attributes),
-                *(ref(Buf(b)) for b in seg.ins), *(dest(b) for b in seg.outs),
-                *(results[o] for o in low.outputs))
-        return lambda start, stop: fn(start, stop, *args)
+                       for c, v in enumerate(vals) if isinstance(v, Buf)]
 
     def run(self, plan: Plan, inputs: RunInputs, start: int, stop: int,
             results: dict[int, np.ndarray]) -> None:
@@ -465,11 +433,8 @@ class _Linked:
             np.copyto(dst, inputs.attributes[attr][start:stop, comp], casting="same_kind")
             if plan.condition_loads:
                 dst[...] = plan.numerics.condition(dst)
-        for step, ranged in self.steps:
-            if ranged:
-                step(start, stop)
-            else:
-                step()
+        for step in self.steps:
+            step()
         for o, c, src in self.stores:
             results[o][start:stop, c] = src
         if plan.numerics.name == "fast":
@@ -533,9 +498,8 @@ _JIT_CHOICES = {"auto": "auto", "always": "always", "never": "never", True: "alw
 
 
 def _tier(plan: Plan, inputs: RunInputs) -> Any:
-    """How the fused tier takes part in running ``inputs``: a `fused.Lowered` (the whole plan
-    as one kernel), a `fused.Segmented` (runs of steps as kernels inside the NumPy plan), or
-    None (the NumPy plan alone)."""
+    """The fused tier's kernel for ``inputs`` (a `fused.Lowered`), or None to run the NumPy
+    plan."""
     jit = inputs.options.get("jit", "auto")
     choice = _JIT_CHOICES.get(jit) if isinstance(jit, str | bool) else None  # type: ignore[call-overload]
     if choice is None:
@@ -554,54 +518,64 @@ def _tier(plan: Plan, inputs: RunInputs) -> Any:
     from . import fused
 
     if plan.fused is None:
-        if fused.available():
-            plan.fused = fused.lower(plan, inputs) or fused.lower_segments(plan) or False
-        else:
-            plan.fused = False
+        plan.fused = (fused.lower(plan, inputs) if fused.available() else None) or False
     return plan.fused if plan.fused and fused.accepts(plan.fused, inputs) else None
+
+
+def default_threads() -> int:
+    """The CPUs this process may run on (its affinity mask where the OS has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
     """Run ``inputs.program`` over every vertex; see vpasm.backends.RunInputs. Options:
-    ``threads`` (default: the CPUs, at most 2), ``chunk`` (vertices per chunk; default by
-    thread count, DEFAULT_CHUNK), ``hardware_rounding`` (spec on the CPU's round-toward-zero
-    mode where available; default on) and ``jit`` (the fused tier, `vpasm.backends.fused`:
-    ``"auto"``, the default, once the program is hot (HOT_VERTICES); ``"always"`` or True
-    whenever the plan lowers, whole or in segments; ``"never"`` or False). Every tier gives the
-    same bits."""
+    ``threads`` (default: every CPU this process may use, `default_threads`), ``chunk``
+    (vertices per chunk of the NumPy plan; default by thread count, DEFAULT_CHUNK),
+    ``hardware_rounding`` (the NumPy plan's spec adds and multiplies on the CPU's
+    round-toward-zero mode where available; default on), ``jit`` (the fused tier,
+    `vpasm.backends.fused`: ``"auto"``, the default, once the program is hot
+    (HOT_VERTICES); ``"always"`` or True; ``"never"`` or False) and ``out`` ({output index:
+    (n, 4) array of the policy dtype} to write into instead of new arrays). Every tier gives
+    the same bits."""
     plan = compiled(inputs)
-    threads = int(inputs.options.get("threads", min(2, os.cpu_count() or 1)))  # type: ignore[call-overload]
+    threads = int(inputs.options.get("threads") or default_threads())  # type: ignore[call-overload]
+    results = _results(plan, inputs)
     tier = _tier(plan, inputs) if inputs.n else None
     if tier is not None:
         from . import fused
 
         try:
-            if isinstance(tier, fused.Lowered):
-                results = {o: np.empty((inputs.n, 4), dtype=np.float32) for o in plan.results}
-                fused.execute(tier, inputs, results, threads)  # writes every column
-                return results
-            return _run_chunks(plan, inputs, threads, tier)
+            fused.execute(tier, inputs, results, threads)  # writes every column
+            return results
         except Exception as e:  # the NumPy plan gives the same bits: run it instead
             plan.fused = False
             warnings.warn(f"the fused kernel failed ({type(e).__name__}: {e}); this plan "
                           "runs on the NumPy tier from now on", fused.KernelWarning,
                           stacklevel=2)
-    return _run_chunks(plan, inputs, threads, None)
+    return _run_chunks(plan, inputs, threads, results)
+
+
+def _results(plan: Plan, inputs: RunInputs) -> dict[int, np.ndarray]:
+    """The output arrays: the caller's ``out`` ones where given, else new (and uninitialised:
+    every tier writes every column)."""
+    given: dict[int, np.ndarray] = inputs.options.get("out") or {}  # type: ignore[assignment]
+    dtype = plan.numerics.dtype
+    return {o: given[o] if o in given else np.empty((inputs.n, 4), dtype=dtype)
+            for o in plan.results}
 
 
 def _run_chunks(plan: Plan, inputs: RunInputs, threads: int,
-                segmented: Any) -> dict[int, np.ndarray]:
-    """The NumPy plan over cache-sized chunks on ``threads`` threads (with ``segmented``, its
-    fusable runs of steps as compiled kernels)."""
-    policy = nm.get(inputs.numerics)
+                results: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
+    """The NumPy plan over cache-sized chunks on ``threads`` threads."""
+    policy = plan.numerics
     n = inputs.n
-    results: dict[int, np.ndarray] = {}
     for o, vals in plan.results.items():
-        out = np.empty((n, 4), dtype=policy.dtype)
         for c, v in enumerate(vals):
             if isinstance(v, Const):
-                out[:, c] = v.value
-        results[o] = out
+                results[o][:, c] = v.value
     if n == 0 or (not plan.ops and not plan.loads):
         return canonical_nans(results) if policy.name == "fast" else results
     default = DEFAULT_CHUNK[1 if threads <= 1 else 2]
@@ -619,8 +593,7 @@ def _run_chunks(plan: Plan, inputs: RunInputs, threads: int,
                 for s in starts[first::threads]:
                     m = min(chunk, n - s)
                     if m not in linked:
-                        linked[m] = _Linked(plan, m, store, switch, segmented,
-                                            inputs.attributes, results)
+                        linked[m] = _Linked(plan, m, store, switch)
                     linked[m].run(plan, inputs, s, s + m, results)
         finally:
             if switch is not None:
@@ -629,6 +602,5 @@ def _run_chunks(plan: Plan, inputs: RunInputs, threads: int,
     if threads == 1:
         worker(0)
     else:
-        with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(worker, range(threads)))
+        parallel(worker, threads)
     return results

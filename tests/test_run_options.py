@@ -1,0 +1,90 @@
+"""Options of a run that the executors share: caller-given output buffers (``out=``), the
+default thread count, and spec kernels on the CPU's rounding mode."""
+
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_executors import assert_same_bits
+
+import vpasm
+from vpasm.backends import fused, scalar, simd
+from vpasm.errors import InputError
+from vpasm.lighting import LectureLighting
+from vpasm.meshes import tetra_sphere
+from vpasm.runtime import prepare
+
+ROOT = Path(__file__).resolve().parent.parent
+LECTURE = (ROOT / "programs" / "lecture_lighting.vp").read_text()
+N = 3000
+
+
+def sphere(n: int = N) -> dict[str, np.ndarray]:
+    s = tetra_sphere(6)
+    return {"OPOS": np.resize(s.positions, (n, 3)), "NRML": np.resize(s.normals, (n, 3))}
+
+
+@pytest.mark.parametrize("policy", ["spec", "fast", "exact"])
+@pytest.mark.parametrize(("backend", "jit"), [("simd", "always"), ("simd", "never"),
+                                              ("reference", None)])
+def test_out_buffers_are_filled_in_place(policy: str, backend: str, jit: str | None) -> None:
+    attrs, consts = sphere(), LectureLighting().constants()
+    ref = vpasm.run(LECTURE, attrs, consts, numerics=policy, backend="reference")
+    dtype = np.float64 if policy == "exact" else np.float32
+    buf = np.full((N, 4), 7.0, dtype=dtype)
+    options = {"jit": jit} if jit else {}
+    for frame in range(2):  # frame after frame into the same array
+        got = vpasm.run(LECTURE, attrs, consts, numerics=policy, backend=backend,
+                        out={"COL0": buf}, **options)
+        assert got["COL0"] is buf, f"frame {frame}: a new array came back"
+        assert set(got) == {"HPOS", "COL0"}  # outputs without a buffer come back too
+        assert_same_bits(ref, got)
+
+
+def test_bad_out_buffers_are_clear_errors() -> None:
+    attrs, consts = sphere(), LectureLighting().constants()
+    good = np.zeros((N, 4), np.float32)
+    cases = {
+        "expected a mapping": [np.zeros((N, 4), np.float32)],
+        r"expected a \(3000, 4\) float32 array": {"COL0": np.zeros((N, 3), np.float32)},
+        r"the spec policy's\), got \(3000, 4\) float64": {"COL0": np.zeros((N, 4))},
+        "C-contiguous": {"COL0": np.zeros((4, N), np.float32).T},
+        "writable": {"COL0": np.frombuffer(bytes(N * 16), np.float32).reshape(N, 4)},
+        "not an output of this run": {"TEX0": good},
+        "overlaps another output": {"COL0": good, "HPOS": good},
+        "expected a NumPy array": {"COL0": [[0.0] * 4] * N},
+        "unknown output register": {"COL9": good},
+    }
+    for message, out in cases.items():
+        with pytest.raises(InputError, match=message):
+            vpasm.run(LECTURE, attrs, consts, numerics="spec", out=out)
+
+
+def test_default_threads_are_the_cpus_this_process_may_use() -> None:
+    expected = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+        else os.cpu_count()
+    assert simd.default_threads() == expected
+
+
+def test_spec_kernels_run_on_the_cpu_mode_where_there_is_one_and_restore_it() -> None:
+    """On x86-64 a spec kernel's adds and multiplies run in loops on MXCSR's round-toward-zero
+    mode; the caller's thread rounds to nearest again afterwards. Elsewhere (or asked), the
+    kernel emulates the rounding: the same bits either way."""
+    if platform.machine().lower() in ("x86_64", "amd64"):
+        assert scalar.hardware_mode()
+    attrs, consts = sphere(), LectureLighting().constants()
+    for hardware in (True, False):
+        inputs = prepare(LECTURE, attrs, consts, None, "spec",
+                         options={"hardware_rounding": hardware})
+        low = fused.lower(simd.compiled(inputs), inputs)
+        assert low is not None
+        assert ("set_mxcsr" in low.source) == (hardware and scalar.hardware_mode())
+    ref = vpasm.run(LECTURE, attrs, consts, numerics="spec", backend="reference")
+    got = vpasm.run(LECTURE, attrs, consts, numerics="spec", jit="always", threads=1)
+    assert_same_bits(ref, got)
+    after = np.float32(-2.33) + np.float32(-100.0)
+    assert int(np.asarray(after).view(np.uint32)) == 0xC2CCA8F6, "the caller's mode changed"

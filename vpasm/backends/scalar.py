@@ -1,0 +1,857 @@
+"""The numerics policies one value at a time: the compiled tier's twin of `vpasm.numerics`.
+
+The fused tier (`vpasm.backends.fused`) lowers a plan to one loop over the vertices; each plan
+step becomes a call of the function here named ``<policy>_<step>`` (``spec_add``,
+``fast_exp``, ``exact_lit``, ...), compiled by numba and inlined into the loop by LLVM. Each
+function does, for one vertex, exactly what the NumPy policy of the same name does for an array
+-- the same IEEE operations in the same order -- so the tiers agree to the bit; the tests hold
+them to it over generated programs, extreme inputs and every conformance vector.
+
+Everything here runs in the CPU's default mode (round to nearest, no flush): ``spec``'s
+round-toward-zero adds and multiplies are emulated exactly as `numerics` does it (a float64
+product truncated to 24 bits; a float32 sum corrected by its TwoSum residual), so the bits do
+not depend on a rounding mode, on x86 or ARM alike. The transcendentals are vpasm's own
+(`vpasm.fmath`), never a library's.
+
+Invariants the kernels keep (and `fused` relies on): under ``spec`` every value is free of
+denormals (attributes are conditioned as they are loaded, every result is flushed), so the
+operations here do not flush their operands again; under ``spec`` and ``exact`` every NaN an
+operation makes is the canonical +NaN.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+from functools import cache
+from typing import Any
+
+import numba
+import numpy as np
+from numba.core import types
+from numba.extending import intrinsic
+
+from .. import fmath
+from ..numerics import ARL_MAX, ARL_MIN, LIT_POWER_MAX, RCC_MAX, RCC_MIN
+
+jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=False)
+# Every function here is marked for LLVM's always-inliner (the kernels' loops vectorise only
+# where no call is left in them).
+_inline = fmath.always_inline
+
+
+@jit
+def f32_bits(x: np.float32) -> np.int32:
+    _inline()
+    return fmath.f32_bits(x)
+
+
+@jit
+def f32_from_bits(i: int) -> np.float32:
+    _inline()
+    return fmath.f32_from_bits(np.int32(i))
+
+
+@jit
+def f64_bits(x: np.float64) -> np.int64:
+    _inline()
+    return fmath.f64_bits(x)
+
+
+@jit
+def f64_from_bits(i: int) -> np.float64:
+    _inline()
+    return fmath.f64_from_bits(np.int64(i))
+
+F0, F1 = np.float32(0.0), np.float32(1.0)
+D0, D1 = np.float64(0.0), np.float64(1.0)
+NAN32 = np.uint32(0x7FC00000).view(np.float32)  # the canonical +NaN
+NAN64 = np.float64(np.nan)
+FLT_MAX = np.float32(np.finfo(np.float32).max)
+FLT_MIN = np.float32(2.0**-126)
+RCC_LO, RCC_HI = np.float32(RCC_MIN), np.float32(RCC_MAX)
+LIT_MAX32, LIT_MAX64 = np.float32(LIT_POWER_MAX), np.float64(LIT_POWER_MAX)
+INT_POWER_MAX = 16
+_TRUNC29 = np.int64(-(1 << 29))  # clears float64's low 29 fraction bits (0xFFFFFFFFE0000000)
+_ABS64 = np.int64(0x7FFFFFFFFFFFFFFF)
+_F64_FLT_MIN_BITS = np.int64(897 << 52)  # 2^-126
+_F64_2P128_BITS = np.int64(1151 << 52)  # 2^128
+_F64_INF_BITS = np.int64(2047 << 52)
+_EXACT_FRAC_MAX = np.float64(np.nextafter(1.0, 0.0))
+_SIGN32 = np.int32(-0x80000000)
+_TWO126 = np.float32(2.0**126)
+F_HALF, F2, F_INF = np.float32(0.5), np.float32(2.0), np.float32(np.inf)
+_FLT_MAX_BITS = np.int32(0x7F7FFFFF)
+_NAN32_BITS = np.int32(0x7FC00000)
+
+
+# --------------------------------------------------------------------------- shared pieces
+
+@jit
+def canon32(x: np.float32) -> np.float32:
+    _inline()
+    return x if x == x else NAN32
+
+
+@jit
+def canon64(x: np.float64) -> np.float64:
+    _inline()
+    return x if x == x else NAN64
+
+
+@jit
+def ftz32(x: np.float32) -> np.float32:
+    """numerics._ftz32: a denormal becomes a zero of its sign."""
+    _inline()
+    b = f32_bits(x)
+    mag = b & np.int32(0x7FFFFFFF)
+    return f32_from_bits(b & np.int32(-0x80000000)) if ((mag != 0) & (mag < 0x800000)) else x
+
+
+@jit
+def gather32(column: np.ndarray, a0: np.int32, offset: np.int32) -> np.float32:
+    """simd._gather: relative reads outside 0..95 read 0 (§2.14.1.9)."""
+    _inline()
+    addr = a0 + offset
+    return column[addr] if ((addr >= 0) & (addr < column.shape[0])) else F0
+
+
+@jit
+def gather64(column: np.ndarray, a0: np.int32, offset: np.int32) -> np.float64:
+    _inline()
+    addr = a0 + offset
+    return column[addr] if ((addr >= 0) & (addr < column.shape[0])) else D0
+
+
+@jit
+def arl(f: float) -> np.int32:
+    """numerics._arl_from_floor: floor(t) clamped to [-256, 256], NaN -> 256."""
+    _inline()
+    if f != f:
+        return np.int32(ARL_MAX)
+    if f < ARL_MIN:
+        return np.int32(ARL_MIN)
+    if f > ARL_MAX:
+        return np.int32(ARL_MAX)
+    return np.int32(f)
+
+
+@jit
+def order32(x: np.float32) -> np.int32:
+    """numerics._order_key: -NaN < -Inf < ... < -0 < +0 < ... < +Inf < +NaN as integers."""
+    _inline()
+    i = f32_bits(x)
+    mag = i & np.int32(0x7FFFFFFF)
+    mag = mag if mag < np.int32(0x7F800001) else np.int32(0x7F800001)
+    return mag ^ (i >> np.int32(31))
+
+
+@jit
+def order64(x: np.float64) -> np.int64:
+    _inline()
+    i = f64_bits(x)
+    mag = i & _ABS64
+    mag = mag if mag < np.int64(0x7FF0000000000001) else np.int64(0x7FF0000000000001)
+    return mag ^ (i >> np.int64(63))
+
+
+@jit
+def _rz_finish(s: np.float64) -> np.int32:
+    """numerics._rz_finish of an exact float64 value, as float32 bits: truncated to a 24-bit
+    significand; +-FLT_MAX on overflow, a zero of its sign below the normal range, +NaN for
+    NaN. (Selects, not branches: the kernels' loops vectorise.)"""
+    _inline()
+    u = f64_bits(s) & _TRUNC29
+    mag = u & _ABS64
+    rb = f32_bits(np.float32(f64_from_bits(u)))
+    sign = rb & _SIGN32
+    rb = sign if mag < _F64_FLT_MIN_BITS else rb
+    rb = (sign | _FLT_MAX_BITS) if ((mag >= _F64_2P128_BITS) & (mag < _F64_INF_BITS)) else rb
+    return _NAN32_BITS if s != s else rb
+
+
+@jit
+def _int_power32(y: np.float32, k: int) -> np.float32:
+    """numerics._int_power in float32: binary exponentiation (numerics.int_power_steps)."""
+    _inline()
+    e = abs(k)
+    if e == 0:
+        return F1
+    result = F0
+    have = False
+    base = y
+    while e:
+        if e & 1:
+            result = result * base if have else base
+            have = True
+        e >>= 1
+        if e:
+            base = base * base
+    return F1 / result if k < 0 else result
+
+
+@jit
+def _int_power64(y: np.float64, k: int) -> np.float64:
+    _inline()
+    e = abs(k)
+    if e == 0:
+        return D1
+    result = D0
+    have = False
+    base = y
+    while e:
+        if e & 1:
+            result = result * base if have else base
+            have = True
+        e >>= 1
+        if e:
+            base = base * base
+    return D1 / result if k < 0 else result
+
+
+@jit
+def recip32(r: np.float32) -> np.float32:
+    _inline()
+    return F1 / r
+
+
+@jit
+def recip64(r: np.float64) -> np.float64:
+    _inline()
+    return D1 / r
+
+
+@jit
+def _small_integer(w: float) -> bool:
+    _inline()
+    return (abs(w) <= INT_POWER_MAX) & (w == math.floor(w))
+
+
+@jit
+def _log_parts32(a: np.float32, qz: np.float32) -> tuple[np.float32, np.float32, np.float32]:
+    """numerics._log_parts for one float32 |t|: (Exponent, Mantissa in [1, 2), qz)."""
+    _inline()
+    if a != a:
+        return a, a, qz
+    if a == 0:
+        return np.float32(-np.inf), F1, np.float32(-np.inf)
+    if a == np.inf:
+        return np.float32(np.inf), F1, np.float32(np.inf)
+    m, e = math.frexp(np.float64(a))
+    return np.float32(e - 1), np.float32(m * 2.0), qz
+
+
+@jit
+def _log_parts64(a: np.float64, qz: np.float64) -> tuple[np.float64, np.float64, np.float64]:
+    _inline()
+    if a != a:
+        return a, a, qz
+    if a == 0:
+        return -np.inf, D1, -np.inf
+    if a == np.inf:
+        return np.inf, D1, np.inf
+    m, e = math.frexp(a)
+    return np.float64(e - 1), m * 2.0, qz
+
+
+# --------------------------------------------------------------------------- the CPU's mode
+# x86-64's MXCSR through LLVM's own intrinsics (only compiled where a kernel uses them, which
+# `hardware_mode` allows on x86-64 alone). The kernels switch it between loops, never inside
+# one: a loop is all in one mode.
+
+def _mxcsr_call(builder: Any, name: str, slot: Any) -> None:
+    from llvmlite import ir
+
+    i8p = ir.PointerType(ir.IntType(8))
+    fn = builder.module.declare_intrinsic(name, fnty=ir.FunctionType(ir.VoidType(), [i8p]))
+    builder.call(fn, [builder.bitcast(slot, i8p)])
+
+
+@intrinsic
+def get_mxcsr(typingctx: Any) -> Any:
+    """The calling thread's MXCSR (x86-64)."""
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        from llvmlite import ir
+
+        slot = builder.alloca(ir.IntType(32))
+        _mxcsr_call(builder, "llvm.x86.sse.stmxcsr", slot)
+        return builder.load(slot)
+
+    return types.uint32(), codegen
+
+
+@intrinsic
+def set_mxcsr(typingctx: Any, value: Any) -> Any:
+    """Set the calling thread's MXCSR (x86-64)."""
+    if not isinstance(value, types.Integer):
+        return None
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        from llvmlite import ir
+
+        i32 = ir.IntType(32)
+        v = args[0]
+        v = builder.trunc(v, i32) if v.type.width > 32 else v
+        slot = builder.alloca(i32)
+        builder.store(v, slot)
+        _mxcsr_call(builder, "llvm.x86.sse.ldmxcsr", slot)
+        return context.get_dummy_value()
+
+    return types.none(value), codegen
+
+
+_RC_MASK, _RC_TOWARD_ZERO, _FTZ, _DAZ = 0x6000, 0x6000, 0x8000, 0x0040
+
+
+@jit
+def toward_zero(mxcsr: np.uint32) -> np.uint32:
+    """``mxcsr`` with round toward zero, flush to zero and denormals are zero (fpenv's mode)."""
+    _inline()
+    return np.uint32((mxcsr & np.uint32(~_RC_MASK & 0xFFFF)) | np.uint32(
+        _RC_TOWARD_ZERO | _FTZ | _DAZ))
+
+
+@jit
+def _probe(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    default = get_mxcsr()
+    set_mxcsr(toward_zero(default))
+    for i in range(a.shape[0]):
+        out[i] = spec_hw_add(a[i], b[i])
+        out[i + a.shape[0]] = spec_hw_mul(a[i], b[i])
+    set_mxcsr(default)
+    for i in range(a.shape[0]):
+        out[i + 2 * a.shape[0]] = a[i] + b[i]
+
+
+@cache
+def hardware_mode() -> bool:
+    """Whether this CPU's round-toward-zero mode is there and gives the spec's answers in a
+    compiled loop: the NV2A's -2.33 + -100 = -102.329994, a denormal product flushed, an
+    overflow truncated to FLT_MAX, and round to nearest again afterwards."""
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
+    a = np.array([-2.33, 2.0**-100, 3e38], dtype=np.float32)
+    b = np.array([-100.0, 2.0**-40, 10.0], dtype=np.float32)
+    out = np.zeros(9, dtype=np.float32)
+    try:
+        _probe(a, b, out)
+    except Exception:  # no such intrinsic on this LLVM target: emulate
+        return False
+    bits = out.view(np.uint32)
+    return bool(bits[0] == 0xC2CCA8F5 and out[4] == 0 and out[5] == FLT_MAX
+                and bits[6] == 0xC2CCA8F6)
+
+
+@jit
+def spec_hw_add(a: np.float32, b: np.float32) -> np.float32:
+    """ADD while the CPU rounds toward zero and flushes denormals (§2.14.1.11 in hardware);
+    only the NaN is made canonical."""
+    _inline()
+    return canon32(a + b)
+
+
+@jit
+def spec_hw_sub(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return canon32(a - b)  # IEEE a - b is a + (-b), zero signs included
+
+
+@jit
+def spec_hw_mul(a: np.float32, b: np.float32) -> np.float32:
+    """MUL in the hardware mode; 0 * x = +0 for every x (§2.14.1.11)."""
+    _inline()
+    return F0 if ((a == 0) | (b == 0)) else canon32(a * b)
+
+
+# --------------------------------------------------------------------------- fast
+
+@jit
+def fast_neg(a: np.float32) -> np.float32:
+    _inline()
+    return -a
+
+
+@jit
+def fast_add(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return a + b
+
+
+@jit
+def fast_sub(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return a - b
+
+
+@jit
+def fast_mul(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return a * b
+
+
+@jit
+def fast_min(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    # np.minimum: a NaN operand gives NaN; between equal values (-0, +0) the second operand.
+    return a if ((a < b) | (a != a)) else b
+
+
+@jit
+def fast_max(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return a if ((a > b) | (a != a)) else b
+
+
+@jit
+def fast_slt(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return F1 if a < b else F0
+
+
+@jit
+def fast_sge(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return F1 if a >= b else F0
+
+
+@jit
+def fast_abs(a: np.float32) -> np.float32:
+    _inline()
+    return abs(a)
+
+
+@jit
+def fast_rcp(a: np.float32) -> np.float32:
+    _inline()
+    return F1 / a
+
+
+@jit
+def fast_rsq(a: np.float32) -> np.float32:
+    _inline()
+    return F1 / np.sqrt(abs(a))
+
+
+@jit
+def fast_rcc(a: np.float32) -> np.float32:
+    """RCP, then numerics._rcc_clamp (a NaN passes both comparisons)."""
+    _inline()
+    u = F1 / a
+    m = abs(u)
+    m = RCC_LO if m < RCC_LO else (RCC_HI if m > RCC_HI else m)
+    return np.float32(math.copysign(m, u))
+
+
+@jit
+def fast_arl(a: np.float32) -> np.int32:
+    _inline()
+    return arl(np.floor(a))
+
+
+@jit
+def fast_exp(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
+    """numerics._Fast.exp: 2^floor(t) from its bits (gradual underflow below -126)."""
+    _inline()
+    fl = np.floor(t)
+    if fl != fl:
+        return t, t, t
+    if fl > 127:
+        return np.float32(np.inf), F0, np.float32(np.inf)
+    if fl < -149:
+        return F0, F0, F0
+    k = np.int32(fl)
+    qx = f32_from_bits((k + np.int32(127)) << np.int32(23)) if k >= -126 else \
+        f32_from_bits(np.int32(1) << (k + np.int32(149)))
+    qy = t - fl
+    return qx, qy, qx * fmath.exp2_32(qy)
+
+
+@jit
+def fast_log(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
+    _inline()
+    a = abs(t)
+    return _log_parts32(a, fmath.log2_32(a))
+
+
+@jit
+def fast_lit_y(x: np.float32) -> np.float32:
+    """LIT's destination.y: t.x with negative values (not -0) replaced by +0."""
+    _inline()
+    return F0 if x < F0 else x
+
+
+@jit
+def fast_lit_base(y: np.float32) -> np.float32:
+    """numerics._lit_clamp's base: y < 0 (not -0) -> +0, then |y|."""
+    _inline()
+    return abs(F0 if y < F0 else y)
+
+
+@jit
+def fast_lit_general(y: np.float32, w: np.float32) -> np.float32:
+    """LIT's power of a clamped base and a power that is no small integer: vpasm's own float64
+    exp2(w * log2 y), rounded to float32 (a kernel with a constant non-integer power calls
+    this directly: no loop, so its vertex loop vectorises)."""
+    _inline()
+    c = LIT_MAX32
+    w = -c if w < -c else (c if w > c else w)
+    return np.float32(fmath.pow_64(np.float64(y), np.float64(w)))
+
+
+@jit
+def fast_lit_power(y: np.float32, w: np.float32) -> np.float32:
+    """LIT's power of a clamped base: multiplied out for small integers, else
+    `fast_lit_general`."""
+    _inline()
+    c = LIT_MAX32
+    wc = -c if w < -c else (c if w > c else w)
+    if _small_integer(wc):
+        return _int_power32(y, int(wc))
+    return fast_lit_general(y, w)
+
+
+@jit
+def fast_lit(x: np.float32, y: np.float32, w: np.float32) -> tuple[np.float32, np.float32]:
+    _inline()
+    ly = fast_lit_y(x)
+    return ly, (fast_lit_power(fast_lit_base(y), w) if ly > F0 else F0)
+
+
+# --------------------------------------------------------------------------- spec
+
+@jit
+def spec_condition(a: np.float32) -> np.float32:
+    _inline()
+    return ftz32(a)
+
+
+@jit
+def spec_neg(a: np.float32) -> np.float32:
+    _inline()
+    return -a
+
+
+@jit
+def spec_add(a: np.float32, b: np.float32) -> np.float32:
+    """numerics._rz_add: the float32 sum rounded toward zero (operands free of denormals).
+
+    Knuth's TwoSum gives the round-to-nearest sum s and its exact residual e (s + e is the
+    exact sum); where e is nonzero and of the other sign, s was rounded away from zero and the
+    answer is one step toward zero from it. Operands from 2^126 up could overflow TwoSum's
+    intermediate steps, so both are halved first and the result doubled (exact: the halved
+    smaller operand changes only where it is too small to matter but by its sign); a doubled
+    result past FLT_MAX truncates to FLT_MAX. Selects, not branches, and float32 only: this
+    is the hot operation of a spec kernel, and it vectorises."""
+    _inline()
+    big = (abs(a) >= _TWO126) | (abs(b) >= _TWO126)
+    x = a * (F_HALF if big else F1)
+    y = b * (F_HALF if big else F1)
+    s = x + y
+    bv = s - x
+    e = (x - (s - bv)) + (y - bv)
+    sb = f32_bits(s)
+    away = (e != 0) & ((sb ^ f32_bits(e)) < 0)
+    r = f32_from_bits(np.int32(sb - np.int32(1)) if away else sb) * (F2 if big else F1)
+    finite = s - s == 0  # else an Inf or NaN operand (halves do not overflow): s is the answer
+    r = (FLT_MAX if r > 0 else -FLT_MAX) if (finite & (abs(r) == F_INF)) else r
+    r = r if finite else (s if s == s else NAN32)
+    rb = f32_bits(r)
+    return f32_from_bits(rb & _SIGN32) if (rb & np.int32(0x7FFFFFFF)) < 0x800000 else r
+
+
+@jit
+def spec_sub(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return spec_add(a, -b)
+
+
+@jit
+def spec_mul(a: np.float32, b: np.float32) -> np.float32:
+    """numerics._rz_mul: the exact float64 product truncated onto float32; 0 * x = +0."""
+    _inline()
+    rb = _rz_finish(np.float64(a) * np.float64(b))
+    return F0 if ((a == 0) | (b == 0)) else f32_from_bits(rb)  # §2.14.1.11, also Inf and NaN
+
+
+@jit
+def spec_min(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return NAN32 if ((a != a) | (b != b)) else (a if a < b else b)
+
+
+@jit
+def spec_max(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return NAN32 if ((a != a) | (b != b)) else (a if a >= b else b)
+
+
+@jit
+def spec_slt(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return F1 if order32(a) < order32(b) else F0
+
+
+@jit
+def spec_sge(a: np.float32, b: np.float32) -> np.float32:
+    _inline()
+    return F1 if order32(a) >= order32(b) else F0
+
+
+@jit
+def spec_abs(a: np.float32) -> np.float32:
+    _inline()
+    return canon32(a if a >= 0 else -a)
+
+
+@jit
+def spec_round(r: np.float64) -> np.float32:
+    """numerics._rn32: float64 to the nearest float32, flushed, NaN -> +NaN."""
+    _inline()
+    return canon32(ftz32(np.float32(r)))
+
+
+@jit
+def spec_rcp(a: np.float32) -> np.float32:
+    _inline()
+    return spec_round(1.0 / np.float64(a))  # §2.14.1.10.6: RCP(1.0) = 1.0 exactly
+
+
+@jit
+def spec_rsq(a: np.float32) -> np.float32:
+    _inline()
+    return spec_round(1.0 / math.sqrt(abs(np.float64(a))))
+
+
+@jit
+def spec_rcc(a: np.float32) -> np.float32:
+    _inline()
+    u = spec_rcp(a)
+    m = abs(u)
+    m = RCC_LO if m < RCC_LO else (RCC_HI if m > RCC_HI else m)
+    return canon32(np.float32(math.copysign(m, u)))
+
+
+@jit
+def spec_canon(a: np.float32) -> np.float32:
+    _inline()
+    return canon32(a)
+
+
+@jit
+def spec_arl(a: np.float32) -> np.int32:
+    _inline()
+    return arl(np.floor(a))
+
+
+@jit
+def spec_exp(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
+    """numerics._Spec.exp: q.x from the bits of 2^floor(t), q.y = t - floor(t) toward zero,
+    q.z = q.x * APPX(q.y), APPX the nearest float32 of vpasm's float64 exp2."""
+    _inline()
+    if t != t:
+        return NAN32, NAN32, NAN32
+    fl = np.floor(t)
+    if fl < -126:
+        return F0, F0, F0
+    if fl > 127:
+        return np.float32(np.inf), F0, np.float32(np.inf)
+    qx = f32_from_bits((np.int32(fl) + np.int32(127)) << np.int32(23))
+    qy = spec_add(t, -fl)
+    return qx, qy, qx * np.float32(fmath.exp2_64(np.float64(qy)))
+
+
+@jit
+def spec_log(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
+    _inline()
+    a = abs(t)
+    if a != a:
+        return NAN32, NAN32, NAN32
+    return _log_parts32(a, np.float32(fmath.log2_64(np.float64(a))))
+
+
+@jit
+def spec_lit_y(x: np.float32) -> np.float32:
+    _inline()
+    return canon32(F0 if x < F0 else x)
+
+
+@jit
+def spec_lit_base(y: np.float32) -> np.float64:
+    _inline()
+    return np.float64(abs(F0 if y < F0 else y))
+
+
+@jit
+def spec_lit_general(y: np.float64, w: np.float32) -> np.float32:
+    """LIT's power that is no small integer: vpasm's own float64 exp2(w * log2 y) with
+    0 * x = +0, rounded to the nearest float32."""
+    _inline()
+    c = LIT_MAX32
+    w = -c if w < -c else (c if w > c else w)
+    return spec_round(fmath.pow_64_zero_rule(y, np.float64(w)))
+
+
+@jit
+def spec_lit_power(y: np.float64, w: np.float32) -> np.float32:
+    """LIT's power in float64: multiplied out for small integers (rounded to the nearest
+    float32), else `spec_lit_general`."""
+    _inline()
+    c = LIT_MAX32
+    wc = -c if w < -c else (c if w > c else w)
+    if _small_integer(wc):
+        return spec_round(_int_power64(y, int(wc)))
+    return spec_lit_general(y, w)
+
+
+@jit
+def spec_lit(x: np.float32, y: np.float32, w: np.float32) -> tuple[np.float32, np.float32]:
+    _inline()
+    ly = spec_lit_y(x)
+    return ly, (spec_lit_power(spec_lit_base(y), w) if ly > F0 else F0)
+
+
+# --------------------------------------------------------------------------- exact
+
+@jit
+def exact_neg(a: np.float64) -> np.float64:
+    _inline()
+    return -a
+
+
+@jit
+def exact_add(a: np.float64, b: np.float64) -> np.float64:
+    _inline()
+    return canon64(a + b)
+
+
+@jit
+def exact_sub(a: np.float64, b: np.float64) -> np.float64:
+    _inline()
+    return canon64(a + (-b))
+
+
+@jit
+def exact_mul(a: np.float64, b: np.float64) -> np.float64:
+    _inline()
+    return D0 if (a == 0 or b == 0) else canon64(a * b)  # §2.14.1.11: 0 * x = +0
+
+
+@jit
+def exact_min(a: np.float64, b: np.float64) -> np.float64:
+    _inline()
+    return NAN64 if ((a != a) | (b != b)) else (a if a < b else b)
+
+
+@jit
+def exact_max(a: np.float64, b: np.float64) -> np.float64:
+    _inline()
+    return NAN64 if ((a != a) | (b != b)) else (a if a >= b else b)
+
+
+@jit
+def exact_slt(a: np.float64, b: np.float64) -> np.float64:
+    _inline()
+    return D1 if order64(a) < order64(b) else D0
+
+
+@jit
+def exact_sge(a: np.float64, b: np.float64) -> np.float64:
+    _inline()
+    return D1 if order64(a) >= order64(b) else D0
+
+
+@jit
+def exact_abs(a: np.float64) -> np.float64:
+    _inline()
+    return canon64(a if a >= 0 else -a)
+
+
+@jit
+def exact_rcp(a: np.float64) -> np.float64:
+    _inline()
+    return canon64(1.0 / a)
+
+
+@jit
+def exact_rsq(a: np.float64) -> np.float64:
+    _inline()
+    return canon64(1.0 / math.sqrt(abs(a)))
+
+
+@jit
+def exact_rcc(a: np.float64) -> np.float64:
+    _inline()
+    u = exact_rcp(a)
+    m = abs(u)
+    lo, hi = np.float64(RCC_LO), np.float64(RCC_HI)
+    m = lo if m < lo else (hi if m > hi else m)
+    return canon64(math.copysign(m, u))
+
+
+@jit
+def exact_arl(a: np.float64) -> np.int32:
+    _inline()
+    return arl(np.floor(a))
+
+
+@jit
+def exact_exp(t: np.float64) -> tuple[np.float64, np.float64, np.float64]:
+    """numerics._Exact.exp: float64's own range decides underflow (0) and overflow (+Inf)."""
+    _inline()
+    if t != t:
+        return NAN64, NAN64, NAN64
+    fl = np.floor(t)
+    if fl > 1023:
+        return np.inf, D0, np.inf
+    if fl < -1074:
+        return D0, D0, D0
+    qx = fmath.exp2_64(fl)  # an integer power of two: exact, subnormal ones included
+    d = t - fl
+    qy = d if d < _EXACT_FRAC_MAX else _EXACT_FRAC_MAX
+    return qx, qy, qx * fmath.exp2_64(qy)
+
+
+@jit
+def exact_log(t: np.float64) -> tuple[np.float64, np.float64, np.float64]:
+    _inline()
+    a = abs(t)
+    if a != a:
+        return NAN64, NAN64, NAN64
+    return _log_parts64(a, fmath.log2_64(a))
+
+
+@jit
+def exact_lit_y(x: np.float64) -> np.float64:
+    _inline()
+    return canon64(D0 if x < D0 else x)
+
+
+@jit
+def exact_lit_base(y: np.float64) -> np.float64:
+    _inline()
+    return abs(D0 if y < D0 else y)
+
+
+@jit
+def exact_lit_general(y: np.float64, w: np.float64) -> np.float64:
+    _inline()
+    c = LIT_MAX64
+    w = -c if w < -c else (c if w > c else w)
+    return canon64(fmath.pow_64_zero_rule(y, w))
+
+
+@jit
+def exact_lit_power(y: np.float64, w: np.float64) -> np.float64:
+    _inline()
+    c = LIT_MAX64
+    wc = -c if w < -c else (c if w > c else w)
+    if _small_integer(wc):
+        return canon64(_int_power64(y, int(wc)))
+    return exact_lit_general(y, w)
+
+
+@jit
+def exact_lit(x: np.float64, y: np.float64, w: np.float64) -> tuple[np.float64, np.float64]:
+    _inline()
+    ly = exact_lit_y(x)
+    return ly, (exact_lit_power(exact_lit_base(y), w) if ly > D0 else D0)

@@ -17,6 +17,7 @@ test: $(STAMP) system-deps
 bench: $(STAMP) system-deps
 	@mkdir -p out
 	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds --benchmark-sort=name --benchmark-json=out/bench.json tests/bench/bench_lighting.py
+	$(PY) tests/bench/summary.py out/bench.json
 
 # vpasm.fmath's accuracy: exhaustive over float32, sampled over float64 (minutes; not in CI).
 accuracy: $(STAMP)

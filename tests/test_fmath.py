@@ -227,7 +227,8 @@ def test_ufunc_and_njit_agree(name: str) -> None:
 def test_public_names() -> None:
     from numba.core.dispatcher import Dispatcher
 
-    for name in ("exp2_64", "log2_64", "pow_64", "pow_64_zero_rule", "exp2_32", "log2_32"):
+    for name in ("exp2_64", "log2_64", "pow_64", "pow_64_zero_rule", "pow_32", "exp2_32",
+                 "log2_32"):
         f = getattr(fmath, name)
         assert isinstance(f, Dispatcher) and len(f.signatures) == 1, name
         assert isinstance(fmath.ufunc(name), np.ufunc)
@@ -405,3 +406,53 @@ def test_numba_is_imported_only_on_use() -> None:
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else [
                 node.module or ""]
             assert not any(n.split(".")[0] in ("numba", "llvmlite") for n in names)
+
+
+# ---------------------------------------------------------------------------------------------
+# pow_32: fast's LIT power
+# ---------------------------------------------------------------------------------------------
+
+
+def pow_32(y: object, w: object) -> np.ndarray:
+    with np.errstate(all="ignore"):
+        return fmath.ufunc("pow_32")(np.asarray(y, dtype=np.float32),
+                                     np.asarray(w, dtype=np.float32))
+
+
+def test_pow_32_special_values_are_pow_64s() -> None:
+    """The same special values as pow_64 (the IEEE product), -0 counting as +0."""
+    y = np.array([0.0, -0.0, INF, NAN, 1.0, 2.0, 0.5, -2.0, 1e-45, 3e38], dtype=np.float32)
+    for w in (2.5, -2.5, 0.75, -127.99609375, 127.99609375, NAN, INF, -INF):
+        want = pow_64(np.abs(y.astype(np.float64)) * np.sign(np.where(y == 0, 1.0, y)), w)
+        got = pow_32(y, np.full(y.shape, w, dtype=np.float32))
+        with np.errstate(over="ignore"):
+            want32 = np.asarray(want, dtype=np.float32)
+        nan = np.isnan(want32)  # (which NaN is no part of fast's promise: outputs are +NaN)
+        assert np.array_equal(np.isnan(got), nan), w
+        assert same_bits(got[~nan], want32[~nan]), w
+
+
+def test_pow_32_is_float32_accurate_and_njit_agrees() -> None:
+    rng = np.random.default_rng(11)
+    y = np.concatenate([np.exp2(rng.uniform(-149, 128, 20000)), rng.uniform(0, 1, 20000)])
+    y = np.minimum(y, 3.4e38).astype(np.float32)
+    w = rng.uniform(-128, 128, y.size).astype(np.float32)
+    got = pow_32(y, w)
+    with np.errstate(all="ignore"):
+        exact = np.power(y.astype(np.longdouble), w.astype(np.longdouble))
+    normal = (exact > 2.0**-126) & (exact < 3.4e38)
+    ulp = np.spacing(exact[normal].astype(np.float32)).astype(np.longdouble)
+    err = np.abs(got[normal].astype(np.longdouble) - exact[normal]) / ulp
+    # Measured: 0.5008 ulp (tests/bench/accuracy.py); long double has 64 bits on x86 and 53
+    # elsewhere, where the reference itself is off by up to ~|w log2 y| float64 ulps.
+    assert float(err.max()) < 0.75
+
+    @numba.njit(cache=False)
+    def loop(y: np.ndarray, w: np.ndarray) -> np.ndarray:
+        out = np.empty_like(y)
+        for i in range(y.size):
+            out[i] = fmath.pow_32(y[i], w[i])
+        return out
+
+    with np.errstate(all="ignore"):
+        assert same_bits(loop(y, w), got)

@@ -88,3 +88,36 @@ def test_spec_kernels_run_on_the_cpu_mode_where_there_is_one_and_restore_it() ->
     assert_same_bits(ref, got)
     after = np.float32(-2.33) + np.float32(-100.0)
     assert int(np.asarray(after).view(np.uint32)) == 0xC2CCA8F6, "the caller's mode changed"
+
+
+_SMALL_STACK = """
+import threading
+import numpy as np
+import vpasm
+from vpasm.lighting import LectureLighting
+src = open("programs/lecture_lighting.vp").read()
+pos = np.zeros((4_000_000, 3), np.float32)
+pos[:, 2] = 1
+consts = LectureLighting().constants()
+vpasm.run(src, {"OPOS": pos[:10], "NRML": pos[:10]}, consts, numerics="spec", jit="always")
+threading.stack_size(1 << 18)  # 256 KiB; a kernel's stack must not grow with the blocks
+done = []
+t = threading.Thread(target=lambda: done.append(vpasm.run(
+    src, {"OPOS": pos, "NRML": pos}, consts, numerics="spec",
+    jit="always", threads=1)["COL0"][-1]))
+t.start()
+t.join()
+print(done[0])
+"""
+
+
+def test_a_spec_kernel_needs_no_stack_per_block() -> None:
+    """The MXCSR switches of a spec kernel take their stack slot once per call, not once per
+    block of 256 vertices (a kernel that did crashed at 40M vertices on an 8 MiB stack)."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _SMALL_STACK], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "1." in done.stdout

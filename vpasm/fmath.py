@@ -29,6 +29,11 @@ Public names (all compiled by numba, with ``cache=True``):
     ``(-2)^0``, ``1^NaN``, ``1^inf``), otherwise as `pow_64`.
     Neither is correctly rounded: the error grows with ``|w log2 y|``, measured up to about
     ``1.6 * max(1, |w log2 y|)`` ulps over LIT's range (y <= FLT_MAX, |w| <= 128).
+``pow_32(y: float32, w: float32) -> float32``
+    ``y^w`` for the ``fast`` policy's LIT: ``2^(w log2 y)`` in float64 with series just long
+    enough for a float32 answer and no table (every step vectorises), rounded once to float32;
+    within about 0.6 ulp of the exact power where ``|w log2 y| <= 150`` (measured in
+    ``tests/bench/accuracy.py``). The special values of `pow_64` (``-0`` counts as ``+0``).
 ``exp2_32(x: float32) -> float32``, ``log2_32(x: float32) -> float32``
     ``float32(exp2_64(float64(x)))`` and ``float32(log2_64(float64(x)))``: within 0.5 ulp
     (plus about 2^-28 ulp) of the exact value, as float32.
@@ -348,6 +353,66 @@ def _pow_64_zero_rule(y: float, w: float) -> float:
     return _jit.exp2_64((0.0 if zero else w) * (0.0 if zero else lg))
 
 
+# pow_32's short series, for float32 answers: log2 m = s (A1 + A3 s^2 + ... + A11 s^10) with
+# s = (m - 1) / (m + 1), A_k = 2 / (k ln 2) (atanh's series; |s| <= 3 - 2 sqrt 2 < 0.1716, so
+# the first term left out is below 2^-35 of the result), and 2^f = sum (f ln 2)^n / n! to
+# n = 8 for |f| <= 1/2 (the first term left out is below 2^-31).
+def _pow32_coefficients() -> tuple[tuple[float, ...], tuple[float, ...]]:
+    with localcontext() as ctx:
+        ctx.prec = _PREC
+        ln2 = _ln2()
+        logs = tuple(float(2 / (k * ln2)) for k in (1, 3, 5, 7, 9, 11))
+        exps, term = [], Decimal(1)
+        for n in range(9):
+            exps.append(float(term))
+            term = term * ln2 / (n + 1)
+    return logs, tuple(exps)
+
+
+(_A1, _A3, _A5, _A7, _A9, _A11), (_E0, _E1, _E2, _E3, _E4, _E5, _E6, _E7, _E8) = \
+    _pow32_coefficients()
+_SQRT_HALF_BITS = 0x3FE6A09E667F3BCD  # sqrt(1/2), rounded down: m lands in [sqrt(1/2), sqrt 2)
+
+
+def _pow_32(y: np.float32, w: np.float32) -> np.float32:
+    _jit.always_inline()
+    # y^w = 2^(w log2 y) for y >= 0, in float64 with series just long enough for a float32
+    # answer (about 2^-28 relative before the last rounding for |w log2 y| <= 150), and no
+    # table: every step is a vector operation. A float32 y is a normal float64, so its
+    # exponent and mantissa come from the bits directly.
+    yd = np.float64(y)
+    yb = _jit.f64_bits(yd)
+    zero = (yb << 1) == 0  # +-0
+    ok = (yb > 0) & (yb < 0x7FF0000000000000)  # positive and finite
+    tmp = (yb if ok else 0x3FF0000000000000) - _SQRT_HALF_BITS
+    e = tmp >> 52
+    m = _jit.f64_from_bits((yb if ok else 0x3FF0000000000000) - (e << 52))
+    s = (m - 1.0) / (m + 1.0)
+    z = s * s
+    lg = s * (_A1 + z * (_A3 + z * (_A5 + z * (_A7 + z * (_A9 + z * _A11)))))
+    lg = lg + np.float64(e)
+    lg = -_INF if zero else lg
+    lg = _INF if yb == 0x7FF0000000000000 else lg
+    t = np.float64(w) * lg  # IEEE: w = 0 is multiplied out before it gets here
+    # 2^t = 2^k 2^f, k = round(t) by the shifter, f = t - k exact; t outside (-160, 130)
+    # computes the same as its end, which float32 rounds to 0 or +inf all the same.
+    tc = t if (t > -160.0) & (t < 130.0) else (130.0 if t >= 130.0 else -160.0)
+    tt = tc + _SHIFTER
+    k = _jit.f64_bits(tt) - _SHIFTER_BITS
+    f = tc - (tt - _SHIFTER)
+    p = _E7 + f * _E8
+    p = _E6 + f * p
+    p = _E5 + f * p
+    p = _E4 + f * p
+    p = _E3 + f * p
+    p = _E2 + f * p
+    p = _E1 + f * p
+    p = _E0 + f * p
+    r = np.float32(p * _jit.f64_from_bits((k + 1023) << 52))
+    nan = (t != t) | (yb > 0x7FF0000000000000) | ((yb < 0) & ~zero)  # NaN, y < 0
+    return np.float32(_NAN) if nan else r
+
+
 def _exp2_32(x: np.float32) -> np.float32:
     _jit.always_inline()
     return np.float32(_jit.exp2_64(np.float64(x)))
@@ -367,6 +432,7 @@ _IMPLEMENTATIONS: dict[str, tuple[Any, str]] = {
     "log2_64": (_log2_64, "float64(float64)"),
     "pow_64": (_pow_64, "float64(float64, float64)"),
     "pow_64_zero_rule": (_pow_64_zero_rule, "float64(float64, float64)"),
+    "pow_32": (_pow_32, "float32(float32, float32)"),
     "exp2_32": (_exp2_32, "float32(float32)"),
     "log2_32": (_log2_32, "float32(float32)"),
 }

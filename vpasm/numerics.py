@@ -399,9 +399,9 @@ def _pow2_f32(fl: Array) -> Array:
 
 
 def _fast_pow(y: Array, w: Array) -> Array:
-    """fast's LIT power of a non-integer exponent: vpasm's float64 exp2(w * log2 y) (IEEE
-    product), rounded once to float32."""
-    return np.asarray(_fm("pow_64")(y.astype(np.float64), np.asarray(w, dtype=np.float64)),
+    """fast's LIT power of a non-integer exponent: vpasm's own float32 pow (`fmath.pow_32`:
+    2^(w log2 y) by short series in float64, rounded once to float32)."""
+    return np.asarray(_fm("pow_32")(y.astype(np.float32), np.asarray(w, dtype=np.float32)),
                       dtype=np.float32)
 
 
@@ -831,8 +831,8 @@ class _Fast(Numerics):
 
             def power(yy: Array, ww: Array) -> Array:
                 # Integer powers multiplied out; others by the spec's own formula,
-                # EXP(w * LOG(y)), on vpasm's float64 exp2/log2 (`vpasm.fmath`), rounded once
-                # to float32. w = 0 gives 1 for every base, as §2.14.1.10.17 notes.
+                # EXP(w * LOG(y)), as vpasm's float32 pow (`vpasm.fmath.pow_32`). w = 0 gives
+                # 1 for every base, as §2.14.1.10.17 notes.
                 _, yy, ww = _lit_clamp(lx[:0], yy, ww)
                 return _powers(yy, ww, _fast_pow)
 

@@ -8,7 +8,8 @@ Not a test module (pytest collects only ``test_*.py``): a measurement that takes
 * float64: ``exp2_64`` and ``log2_64`` on a large sample (the whole range, and the edges: near
   0, 1, integers, powers of two, subnormals), against ``np.longdouble`` (x87 80-bit, 64-bit
   mantissa, within about 2^-10 float64 ulp) where the platform has it, else mpmath.
-* ``pow_64`` over LIT's range (y in (0, FLT_MAX], |w| <= 128), relative to the same reference.
+* ``pow_64`` over LIT's range (y in (0, FLT_MAX], |w| <= 128), relative to the same reference;
+  ``pow_32`` (fast's LIT power) over the same range in float32 ulps.
 * Throughput of the ufuncs against NumPy's.
 
 The reference functions (NumPy's, long double's, mpmath's) are used here only as yardsticks;
@@ -348,6 +349,31 @@ def pow_rows(ref: Reference, rng: np.random.Generator, n: int) -> list[Row]:
                 errs, crs / max(count, 1), worst, note)]
 
 
+def pow32_row(ref: Reference, rng: np.random.Generator, n: int) -> Row:
+    """pow_32 (fast's LIT power) over LIT's range with float32 inputs: error in float32 ulps
+    of the exact power, for results that are normal float32 values."""
+    u = fmath.ufunc("pow_32")
+    y = np.concatenate([np.exp2(rng.uniform(-149.0, 128.0, n)),
+                        1.0 + rng.uniform(-0.01, 0.01, n // 4), rng.uniform(0.0, 1.0, n // 4)])
+    y = np.minimum(y, FLT_MAX).astype(np.float32)
+    w = np.concatenate([rng.uniform(-128.0, 128.0, n), rng.uniform(-128.0, 128.0, n // 4),
+                        rng.uniform(-2.0, 2.0, n // 4)]).astype(np.float32)
+    y, w = y[y > 0], w[y > 0]
+    tally = Tally()
+    with np.errstate(all="ignore"), progress(f"pow_32, {y.size:,} points", y.size) as advance:
+        for start in range(0, y.size, 1 << 18):
+            ys, ws = y[start:start + (1 << 18)], w[start:start + (1 << 18)]
+            exact = ref.pow(ys.astype(np.float64), ws.astype(np.float64))
+            rounded = np.asarray(exact, dtype=np.float32)
+            normal = np.abs(rounded) >= np.float32(2.0**-126)
+            out = u(ys, ws)
+            tally.add(ys[normal], out[normal], exact[normal], ulp32(exact[normal]),
+                      rounded[normal])
+            advance(ys.size)
+    return Row("pow_32", "float32 y in (0, FLT_MAX], abs(w) <= 128, normal results", ref.name,
+               tally.n, tally.max_err, tally.cr / max(tally.n, 1), tally.worst, tally.note())
+
+
 # ---------------------------------------------------------------------------------------------
 # Throughput
 # ---------------------------------------------------------------------------------------------
@@ -414,6 +440,7 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(exp2_subnormal(ref, rng, n64))
     rows += float64_function("log2_64", log2_sample(rng, n64), ref, ref.log2)
     rows += pow_rows(ref, rng, n64)
+    rows.append(pow32_row(ref, rng, n64))
 
     print()
     print("| function | inputs | reference | points | max error (ulp) | correctly rounded "

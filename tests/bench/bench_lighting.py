@@ -1,7 +1,9 @@
 """Benchmarks (pytest-benchmark): the lecture's lighting program over the SphereShading sphere,
-per backend and numerics policy, at N = 1e4, 1e6 and 4e6 vertices; plus the extra memory a
-4e6-vertex run needs beyond its inputs and outputs. Run with ``make bench``; never part of the
-unit test run (no timed assertions there)."""
+per backend, simd tier and numerics policy, at N = 1e4, 1e6 and 4e6 vertices; LIT at specular
+power 32 against power 5; the fused tier's scaling with the thread count; the extra memory a
+4e6-vertex run needs beyond its inputs and outputs; and what the first fused run costs in a
+fresh process. Run with ``make bench`` (which then prints tests/bench/summary.py's table of
+out/bench.json); never part of the unit test run (no timed assertions there)."""
 
 from __future__ import annotations
 
@@ -16,12 +18,13 @@ import numpy as np
 import pytest
 
 import vpasm
-from vpasm.backends import fused, get_executor, simd
+from vpasm.backends import RunInputs, fused, get_executor, simd
 from vpasm.lighting import LectureLighting
 from vpasm.meshes import tetra_sphere
 from vpasm.runtime import prepare
 
-LECTURE = (Path(__file__).resolve().parents[2] / "programs" / "lecture_lighting.vp").read_text()
+PROGRAM = Path(__file__).resolve().parents[2] / "programs" / "lecture_lighting.vp"
+LECTURE = PROGRAM.read_text()
 
 
 @cache
@@ -40,60 +43,113 @@ def inputs(n: int, numerics: str, power: float | None = None, **options: object)
                    numerics, options=options)
 
 
-#: (backend, numerics, threads, the simd executor's tier). "fused" is the compiled kernel
-#: (jit="always"; only fast lowers), "numpy" the NumPy plan (jit="never").
+def give_out_buffers(run: RunInputs) -> None:
+    """Frame after frame: the run writes into these output arrays (``out=``), allocated once
+    here, outside the timed function, so only the warm-up run pays their page faults."""
+    dtype = np.float64 if run.numerics == "exact" else np.float32
+    run.options["out"] = {o: np.empty((run.n, 4), dtype) for o in run.outputs}
+
+
+def assert_lowers(run: RunInputs) -> None:
+    assert fused.lower(simd.compiled(run), run) is not None, "the plan did not lower"
+
+
+#: (backend, numerics, threads, the simd executor's tier, variant). "fused" is the compiled
+#: kernel (jit="always"; every policy lowers), "numpy" the NumPy plan (jit="never"). Variants:
+#: "sw", spec's round-toward-zero emulated in software (hardware_rounding=False, same bits);
+#: "out", the outputs written into caller-given buffers (a renderer's frame after frame).
 CASES = [
-    ("simd", "fast", 1, "fused"), ("simd", "fast", 2, "fused"),
-    ("simd", "fast", 1, "numpy"), ("simd", "fast", 2, "numpy"),
-    ("simd", "spec", 1, "numpy"), ("simd", "spec", 2, "numpy"), ("simd", "exact", 2, "numpy"),
-    ("gl", "fast", 1, ""), ("gl", "spec", 1, ""), ("reference", "fast", 1, ""),
-    ("reference", "spec", 1, ""),
+    *(("simd", p, t, tier, "") for tier in ("fused", "numpy") for p in ("fast", "spec", "exact")
+      for t in (1, 2)),
+    ("simd", "spec", 1, "fused", "sw"), ("simd", "spec", 2, "fused", "sw"),
+    ("simd", "fast", 2, "fused", "out"), ("simd", "spec", 2, "fused", "out"),
+    ("simd", "exact", 2, "fused", "out"),
+    ("gl", "fast", 1, "", ""), ("gl", "spec", 1, "", ""),
+    ("reference", "fast", 1, "", ""), ("reference", "spec", 1, "", ""),
 ]
 JIT = {"fused": "always", "numpy": "never"}
 
 
-def case_id(backend: str, numerics: str, threads: int, tier: str) -> str:
-    return "-".join(x for x in (backend, tier, numerics, f"t{threads}") if x)
+def case_id(backend: str, numerics: str, threads: int, tier: str, variant: str) -> str:
+    """e.g. simd-fused-spec-t2, simd-fused-spec-sw-t1, simd-fused-fast-t2-out, gl-fast-t1."""
+    sw = "sw" if variant == "sw" else ""
+    out = "out" if variant == "out" else ""
+    return "-".join(x for x in (backend, tier, numerics, sw, f"t{threads}", out) if x)
 
 
 @pytest.mark.parametrize("n", [10_000, 1_000_000, 4_000_000], ids=["1e4", "1e6", "4e6"])
-@pytest.mark.parametrize(("backend", "numerics", "threads", "tier"), CASES,
+@pytest.mark.parametrize(("backend", "numerics", "threads", "tier", "variant"), CASES,
                          ids=[case_id(*c) for c in CASES])
 def test_lighting(benchmark, backend: str, numerics: str, threads: int, tier: str,  # type: ignore[no-untyped-def]
-                  n: int) -> None:
+                  variant: str, n: int) -> None:
     if backend == "reference" and n > 1_000_000:
         pytest.skip("the reference executor is for reading, not for 4e6 vertices")
     options: dict[str, object] = {"threads": threads}
     if tier:
         options["jit"] = JIT[tier]
+    if variant == "sw":
+        options["hardware_rounding"] = False
     run = inputs(n, numerics, **options)
+    if variant == "out":
+        give_out_buffers(run)
     if tier == "fused":
-        assert fused.lower(simd.compiled(run), run) is not None, "the plan did not lower"
+        assert_lowers(run)
     execute = get_executor(backend)
     execute(run)  # warm up: compile the plan / the kernel / the shader, fault the pages in
     rounds = 5 if n >= 1_000_000 else 10
     result = benchmark.pedantic(execute, args=(run,), rounds=rounds, iterations=1)
     assert result[1].shape == (n, 4)
+    if variant == "out":
+        assert result[1] is run.options["out"][1], "the run did not write into out="  # type: ignore[index]
     benchmark.extra_info["vertices_per_second"] = n / benchmark.stats.stats.median
 
 
-@pytest.mark.parametrize(("tier", "threads"), [("fused", 1), ("fused", 2), ("numpy", 1),
-                                               ("numpy", 2)],
-                         ids=["fused-t1", "fused-t2", "numpy-t1", "numpy-t2"])
-def test_lighting_power_32(benchmark, tier: str, threads: int) -> None:  # type: ignore[no-untyped-def]
-    """The lecture program with specular power 32 at 1e6 vertices, fast: LIT's power then
-    takes NumPy's float32 exp2/log2, so the fused tier runs the plan in segments (kernels
-    around that NumPy step)."""
+#: (tier, numerics, specular power, threads), power 32 beside power 5 so that one run measures
+#: what the power costs.
+POWER_CASES = [(tier, p, power, t) for tier in ("fused", "numpy") for p in ("fast", "spec")
+               for power in (5.0, 32.0) for t in (1, 2)]
+
+
+@pytest.mark.parametrize(("tier", "numerics", "power", "threads"), POWER_CASES,
+                         ids=[f"{tier}-{p}-p{power:g}-t{t}" for tier, p, power, t in POWER_CASES])
+def test_lighting_power_32(benchmark, tier: str, numerics: str, power: float,  # type: ignore[no-untyped-def]
+                           threads: int) -> None:
+    """The lecture program at 1e6 vertices with specular power 32 and, beside it, its own
+    power 5. An integer power up to vpasm.numerics.INT_POWER_MAX (16) is multiplied out; 32 is
+    not, so LIT's power takes vpasm's own exp2/log2 (vpasm.fmath) -- inside the kernel on the
+    fused tier, as NumPy steps on the NumPy tier."""
     n = 1_000_000
-    run = inputs(n, "fast", power=32.0, threads=threads, jit=JIT[tier])
-    plan = simd.compiled(run)
+    run = inputs(n, numerics, power=power, threads=threads, jit=JIT[tier])
     if tier == "fused":
-        assert fused.lower(plan, run) is None and fused.lower_segments(plan) is not None
+        assert_lowers(run)
     execute = get_executor("simd")
     execute(run)
     result = benchmark.pedantic(execute, args=(run,), rounds=5, iterations=1)
     assert result[1].shape == (n, 4)
-    benchmark.extra_info["vertices_per_second"] = n / benchmark.stats.stats.median
+    benchmark.extra_info.update({"power": power, "threads": threads,
+                                 "vertices_per_second": n / benchmark.stats.stats.median})
+
+
+#: 1 .. every CPU this process may use (at least 2).
+THREADS = list(range(1, max(2, simd.default_threads()) + 1))
+SCALING = [(p, t) for p in ("fast", "spec") for t in THREADS]
+
+
+@pytest.mark.parametrize(("numerics", "threads"), SCALING,
+                         ids=[f"fused-{p}-t{t}" for p, t in SCALING])
+def test_thread_scaling(benchmark, numerics: str, threads: int) -> None:  # type: ignore[no-untyped-def]
+    """The fused tier at 1e6 vertices on 1 .. default_threads() threads, writing into out=
+    buffers (so the outputs' page faults, which do not scale, stay out of the timing)."""
+    n = 1_000_000
+    run = inputs(n, numerics, threads=threads, jit="always")
+    give_out_buffers(run)
+    assert_lowers(run)
+    execute = get_executor("simd")
+    execute(run)
+    result = benchmark.pedantic(execute, args=(run,), rounds=5, iterations=1)
+    assert result[1].shape == (n, 4)
+    benchmark.extra_info.update({"threads": threads,
+                                 "vertices_per_second": n / benchmark.stats.stats.median})
 
 
 _RSS = """
@@ -127,23 +183,26 @@ out = execute(run)
 peak = status("VmHWM:")
 plan = simd.compiled(run)
 fused_tier = {jit!r} == "always" and fused.lower(plan, run) is not None
-buffers = 0 if fused_tier else 2 * simd.DEFAULT_CHUNK[2] * plan.nslots * 4
+itemsize = np.dtype(plan.numerics.dtype).itemsize
+buffers = 0 if fused_tier else 2 * simd.DEFAULT_CHUNK[2] * plan.nslots * itemsize
 print(base, peak, sum(a.nbytes for a in out.values()), pos.nbytes + nrm.nbytes, buffers)
 """
 
+MEMORY_CASES = [("fast", "always"), ("spec", "always"), ("exact", "always"), ("fast", "never"),
+                ("spec", "never")]
 
-@pytest.mark.parametrize(("numerics", "jit"), [("fast", "always"), ("fast", "never"),
-                                               ("spec", "never")],
-                         ids=["fast-fused", "fast-numpy", "spec-numpy"])
+
+@pytest.mark.parametrize(("numerics", "jit"), MEMORY_CASES,
+                         ids=[f"{p}-{'fused' if j == 'always' else 'numpy'}"
+                              for p, j in MEMORY_CASES])
 def test_peak_memory(benchmark, numerics: str, jit: str) -> None:  # type: ignore[no-untyped-def]
     """Peak RSS of a fresh process before and after a run of 1e6 and of 4e6 vertices: beyond
-    the outputs, the growth is the chunk buffers (none on the fused tier) and the temporaries
-    of one step, so it does not grow with the vertex count, and is never a copy of the
-    inputs."""
-    program = str(Path(__file__).resolve().parents[2] / "programs" / "lecture_lighting.vp")
+    the outputs, the growth is the chunk buffers and the temporaries of one step on the NumPy
+    tier, a small scratch per call (tens of KiB) on the fused tier, so it does not grow with
+    the vertex count, and is never a copy of the inputs."""
 
     def measure(n: int) -> tuple[int, ...]:
-        code = _RSS.format(n=n, numerics=numerics, program=program, jit=jit)
+        code = _RSS.format(n=n, numerics=numerics, program=str(PROGRAM), jit=jit)
         res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              check=True)
         return tuple(int(x) for x in res.stdout.split())
@@ -175,7 +234,7 @@ from vpasm.lighting import LectureLighting
 from vpasm.runtime import prepare
 pos = np.ones((1000, 3), np.float32)
 run = prepare(vpasm.parse(open({program!r}).read()), {{"OPOS": pos, "NRML": pos}},
-              LectureLighting().constants(), None, "fast", options={{"jit": "always"}})
+              LectureLighting().constants(), None, {numerics!r}, options={{"jit": "always"}})
 t2 = time.perf_counter()
 simd.execute(run)
 t3 = time.perf_counter()
@@ -183,15 +242,17 @@ print(t1 - t0, t3 - t2)
 """
 
 
-def test_kernel_compile_seconds(benchmark, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize("numerics", ["fast", "spec"])
+def test_kernel_compile_seconds(benchmark, tmp_path: Path, numerics: str) -> None:  # type: ignore[no-untyped-def]
     """What the fused tier's first run costs in a fresh process: numba's import, then the
-    lecture kernel compiled (empty disk cache) or loaded (from the disk cache)."""
-    program = str(Path(__file__).resolve().parents[2] / "programs" / "lecture_lighting.vp")
+    lecture kernel (fast, or spec on the CPU's round-toward-zero mode where it has one)
+    compiled (empty disk cache) or loaded (from the disk cache)."""
     env = {**os.environ, "VPASM_CACHE_DIR": str(tmp_path)}
+    code = _COMPILE.format(program=str(PROGRAM), numerics=numerics)
 
     def first_run() -> tuple[float, float]:
-        res = subprocess.run([sys.executable, "-c", _COMPILE.format(program=program)],
-                             capture_output=True, text=True, check=True, env=env)
+        res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True, env=env)
         a, b = res.stdout.split()
         return float(a), float(b)
 

@@ -28,7 +28,7 @@ from typing import Any
 
 import numba
 import numpy as np
-from numba.core import types
+from numba.core import cgutils, types
 from numba.extending import intrinsic
 
 from .. import fmath
@@ -273,7 +273,9 @@ def get_mxcsr(typingctx: Any) -> Any:
     def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
         from llvmlite import ir
 
-        slot = builder.alloca(ir.IntType(32))
+        # The slot in the function's entry block: an alloca where the call stands (inside the
+        # kernel's block loop) would take new stack at every block.
+        slot = cgutils.alloca_once(builder, ir.IntType(32))
         _mxcsr_call(builder, "llvm.x86.sse.stmxcsr", slot)
         return builder.load(slot)
 
@@ -292,7 +294,7 @@ def set_mxcsr(typingctx: Any, value: Any) -> Any:
         i32 = ir.IntType(32)
         v = args[0]
         v = builder.trunc(v, i32) if v.type.width > 32 else v
-        slot = builder.alloca(i32)
+        slot = cgutils.alloca_once(builder, i32)
         builder.store(v, slot)
         _mxcsr_call(builder, "llvm.x86.sse.ldmxcsr", slot)
         return context.get_dummy_value()
@@ -489,13 +491,13 @@ def fast_lit_base(y: np.float32) -> np.float32:
 
 @jit
 def fast_lit_general(y: np.float32, w: np.float32) -> np.float32:
-    """LIT's power of a clamped base and a power that is no small integer: vpasm's own float64
-    exp2(w * log2 y), rounded to float32 (a kernel with a constant non-integer power calls
-    this directly: no loop, so its vertex loop vectorises)."""
+    """LIT's power of a clamped base and a power that is no small integer: vpasm's own
+    float32 pow (`fmath.pow_32`: 2^(w log2 y), short series in float64; a kernel with a
+    constant non-integer power calls this directly, no loop, so its vertex loop vectorises)."""
     _inline()
     c = LIT_MAX32
     w = -c if w < -c else (c if w > c else w)
-    return np.float32(fmath.pow_64(np.float64(y), np.float64(w)))
+    return fmath.pow_32(y, w)
 
 
 @jit

@@ -123,7 +123,8 @@ def test_relative_addressing_per_vertex_in_simd() -> None:
     consts = {i: (float(i), 1, 2, 3) for i in range(96)}
     w = np.array([[64.0], [159.5], [160.0], [63.9], [100.0]])
     for backend in ("reference", "simd"):
-        out = vpasm.run(src, {"WGHT": w}, consts, backend=backend, chunk=2)
+        options = {"chunk": 2} if backend == "simd" else {}  # (the reference has none)
+        out = vpasm.run(src, {"WGHT": w}, consts, backend=backend, **options)
         assert out["HPOS"][:, 0].tolist() == [0.0, 95.0, 0.0, 0.0, 36.0]
 
 

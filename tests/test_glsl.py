@@ -606,7 +606,7 @@ def test_agrees_with_the_simd_executor_under_fast(name: str) -> None:
     prog = load(name)
     attrs, consts = _random_inputs(prog, 3000, seed=3)
     opts = {"modelview_projection": np.eye(4)} if prog.position_invariant else {}
-    simd = run_vp(prog, attrs, consts, numerics="fast", backend="simd", **opts)
+    simd = run_vp(prog, attrs, consts, numerics="fast", backend="simd")  # (GL's option only)
     ours = run_vp(prog, attrs, consts, numerics="fast", backend="gl", **opts)
     assert simd.keys() == ours.keys()
     approximate = any(i.opcode in ("EXP", "LOG", "LIT") for i in prog.instructions)

@@ -121,3 +121,24 @@ def test_a_spec_kernel_needs_no_stack_per_block() -> None:
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "1." in done.stdout
+
+
+@pytest.mark.parametrize(("backend", "options", "message"), [
+    ("simd", {"jti": "always"}, r"no option 'jti'; its options: chunk, hardware_rounding, jit"),
+    ("simd", {"thread": 2}, "no option 'thread'"),
+    ("simd", {"threads": 0}, r"threads=0: threads must be a whole number >= 1"),
+    ("simd", {"threads": True}, "threads=True: threads must be"),
+    ("simd", {"chunk": -5}, r"chunk=-5: chunk must be a whole number >= 1"),
+    ("simd", {"jit": "sometimes"}, "jit='sometimes': jit must be 'auto', 'always' or 'never'"),
+    ("simd", {"hardware_rounding": "yes"},
+     "hardware_rounding='yes': hardware_rounding must be True or False"),
+    ("reference", {"threads": 2}, "the reference backend has no option 'threads'; its "
+                                  r"options: none \(and out=\)"),
+    ("gl", {"batch": 0}, "batch=0: batch must be"),
+    ("gl", {"jit": "always"}, "the gl backend has no option 'jit'"),
+])
+def test_options_are_checked(backend: str, options: dict[str, object], message: str) -> None:
+    """An unknown or unusable option is one clear error naming it, never silently ignored."""
+    with pytest.raises(InputError, match=message):
+        vpasm.run(LECTURE, sphere(8), LectureLighting().constants(), backend=backend,
+                  **options)

@@ -98,7 +98,7 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
     constants = parse_constants(args.constants, args.const)
     outputs = [o for part in args.outputs for o in part.split(",")] if args.outputs else None
     options: dict[str, Any] = {}
-    if args.threads:
+    if args.threads is not None:
         options["threads"] = args.threads
     if args.jit:
         options["jit"] = args.jit

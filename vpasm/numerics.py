@@ -10,22 +10,26 @@ same bits. Three policies trade speed against faithfulness to §2.14.1.11:
     float32 grid by clearing its low 29 fraction bits; a sum is the round-to-nearest float32
     sum stepped one ulp toward zero wherever its exact TwoSum residual shows it was rounded
     away from zero. Overflow truncates to +-FLT_MAX, never to Inf. RCP, RSQ, EXP, LOG and LIT
-    (the spec's listed exceptions) are computed in float64 and rounded to the nearest
-    float32. Denormal operands and results are flushed to a zero of the same sign.
+    (the spec's listed exceptions) are computed in float64 (vpasm's own exp2/log2,
+    `vpasm.fmath`) and rounded to the nearest float32. Denormal operands and results are
+    flushed to a zero of the same sign.
     ``0 * x`` is ``+0`` for every x (Inf and NaN included, either zero sign). Every NaN that
     an operation produces is the canonical ``+NaN`` (0x7FC00000).
     SLT/SGE compare in the total order -NaN < -Inf < ... < -0 < +0 < ... < +Inf < +NaN.
 ``fast`` (float32)
     Plain IEEE NumPy: round to nearest, denormals kept, ``0 * Inf = NaN``, NaNs as NumPy
     produces them, MIN/MAX through ``np.minimum``/``np.maximum`` (so NaN and the sign of
-    zero are not handled as the RTL says), IEEE comparisons in SLT/SGE. The special values of
-    EXP and LOG are still enforced. For speed the cheap operations (add, sub, mul, mad, dot,
-    min, max, slt, sge, abs, neg, floor) do not silence NumPy's floating point warnings: run
-    a program under :func:`quiet`. ``add``, ``sub``, ``mul`` and ``mad`` write into ``out=``.
+    zero are not handled as the RTL says), IEEE comparisons in SLT/SGE. EXP.z, LOG.z and LIT's
+    power are vpasm's own float32 functions (`vpasm.fmath`: correctly rounded exp2/log2, pow
+    within 0.51 ulp). The special values of EXP and LOG are still enforced. For speed the
+    cheap operations (add, sub, mul, mad, dot, min, max, slt, sge, abs, neg, floor) do not
+    silence NumPy's floating point warnings: run a program under :func:`quiet`. ``add``,
+    ``sub``, ``mul`` and ``mad`` write into ``out=``.
 ``exact`` (float64)
-    The ground truth: round to nearest in float64, exact library transcendentals, denormals
-    kept, but the spec's semantic rules kept too (``0 * x = +0``, canonical ``+NaN``, the
-    SLT/SGE total order, the LIT clamp, the special values of RCP, RSQ, EXP, LOG and LIT).
+    The ground truth: round to nearest in float64, vpasm's own float64 transcendentals
+    (within 0.52 ulp, `vpasm.fmath`), denormals kept, but the spec's semantic rules kept too
+    (``0 * x = +0``, canonical ``+NaN``, the SLT/SGE total order, the LIT clamp, the special
+    values of RCP, RSQ, EXP, LOG and LIT).
 
 Calling convention: every operation is elementwise and broadcasts. Operands are arrays (one
 value per vertex) or 0-d values (a constant register component). Results have the policy's
@@ -43,10 +47,13 @@ Decisions taken where the extension is silent (see also each method's docstring)
   ``exact`` any NaN operand gives ``+NaN``, as every NaN result must be +NaN (§2.14.1.11).
 * LIT follows the RTL with IEEE comparisons: a NaN power is not clamped, a NaN ``x`` is not
   clamped and makes ``destination.z`` 0 (``NaN > 0`` is false); every NaN output is ``+NaN``.
-  ``EXP(w * LOG(y))`` is evaluated as ``pow(|y|, w)``, which has exactly the special values
-  that the ``0 * anything = 0`` rule gives (``0^0 = 1``, ``NaN^0 = 1``, ``1^NaN = 1``).
-* EXP's APPX is the float32 nearest to ``2^y`` (computed as float64 ``exp2``), so
-  ``q.z = q.x * APPX(q.y)``; LOG's ``q.z`` is the float32 nearest to ``log2|t|``.
+  ``EXP(w * LOG(y))`` is evaluated as ``exp2(w * log2|y|)`` with the ``0 * anything = 0``
+  rule in the product under spec and exact (``0^0 = 1``, ``NaN^0 = 1``, ``1^NaN = 1``); an
+  integer w up to 16 in magnitude is multiplied out instead (`int_power_steps`), in every
+  policy.
+* EXP's APPX is the float32 nearest to ``2^y`` (computed as vpasm's float64 ``exp2_64``), so
+  ``q.z = q.x * APPX(q.y)``; LOG's ``q.z`` is the float32 nearest to ``log2_64|t|``. No
+  policy calls a NumPy or libm transcendental: their bits depend on the CPU (SVML on AVX-512).
 * ARL clamps to [-256, 256] and maps NaN to 256: with relative offsets in -64..63 and
   parameters 0..95, any A0.x outside -64..160 addresses out of range whatever the offset, so
   the clamp changes no in-range read.
@@ -702,9 +709,10 @@ class _Spec(Numerics):
         return _ret(qx, scalar), _ret(qy, scalar), _ret(qz, scalar)
 
     def lit(self, x: Operand, y: Operand, w: Operand) -> tuple[Any, Any]:
-        """LIT: clamps of the RTL, then destination.z = x > 0 ? pow(|y|, w) : 0 computed in
-        float64 and rounded to nearest float32 (overflow +Inf, a denormal flushed to +0); NaNs
-        become +NaN; a NaN x gives destination.z = 0 (``NaN > 0`` is false)."""
+        """LIT: clamps of the RTL, then destination.z = x > 0 ? |y|^w : 0 computed in
+        float64 (multiplied out, or vpasm's exp2(w * log2 y)) and rounded to nearest float32
+        (overflow +Inf, a denormal flushed to +0); NaNs become +NaN; a NaN x gives
+        destination.z = 0 (``NaN > 0`` is false)."""
         scalar, (tx, ty, tw) = _prep(_F32, x, y, w)
         with quiet():
             tx = _ftz32(tx)

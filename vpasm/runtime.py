@@ -11,7 +11,7 @@ import numpy as np
 
 from . import numerics as nm
 from .analysis import usage
-from .backends import BACKEND_NAMES, RunInputs, get_executor
+from .backends import BACKEND_NAMES, RunInputs, check_options, get_executor
 from .errors import InputError
 from .ir import Program, RegFile
 from .isa import ATTRIB_NAMES, NUM_ATTRIBS, NUM_PARAMS, OUTPUT_INDEX, OUTPUT_NAMES
@@ -170,6 +170,7 @@ def run(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
         raise InputError(f"unknown backend {backend!r}; choose one of "
                          + ", ".join(BACKEND_NAMES))
     out = options.pop("out", None)  # outputs without an array come back in new ones
+    check_options(backend, options)
     inputs = prepare(program, attributes, constants, outputs, numerics, n, options)
     if out is not None:
         buffers = output_buffers(out, inputs)

@@ -93,6 +93,60 @@ def parallel(fn: Callable[[int], _T], count: int) -> list[_T]:
 
 Executor = Callable[[RunInputs], dict[int, np.ndarray]]
 
+def _positive_int(v: object) -> bool:
+    return isinstance(v, int | np.integer) and not isinstance(v, bool) and int(v) >= 1
+
+
+def _flag(v: object) -> bool:
+    return isinstance(v, bool | np.bool_)
+
+
+def _matrix(v: object) -> bool:
+    try:
+        return np.asarray(v, dtype=np.float64).size == 16
+    except (TypeError, ValueError):
+        return False
+
+
+#: The keyword options each backend takes (``vpasm.run(..., threads=2)``): name -> (what it
+#: must be, its check). ``out`` (caller-given output arrays) is the run's own and every
+#: backend's. `check_options` holds a run to these.
+OPTIONS: dict[str, dict[str, tuple[str, Callable[[object], bool]]]] = {
+    "reference": {},
+    "simd": {
+        "threads": ("a whole number >= 1", _positive_int),
+        "chunk": ("a whole number >= 1", _positive_int),
+        "jit": ("'auto', 'always' or 'never' (or True / False)",
+                lambda v: _flag(v) or v in ("auto", "always", "never")),
+        "hardware_rounding": ("True or False", _flag),
+    },
+    "gl": {
+        "batch": ("a whole number >= 1", _positive_int),
+        "zero_times_anything": ("True or False", _flag),
+        "ordered_compare": ("True or False", _flag),
+        "precise": ("True or False", _flag),
+        "canonical_nans": ("True or False", _flag),
+        "modelview_projection": ("a 4x4 matrix", _matrix),
+    },
+}
+
+
+def check_options(backend: str, options: dict[str, object]) -> None:
+    """Raise InputError for an option ``backend`` does not take (naming the ones it does) or
+    a value it cannot use (saying what it must be)."""
+    from ..errors import InputError
+
+    known = OPTIONS[backend]
+    for name, value in options.items():
+        if name not in known:
+            valid = ", ".join(sorted(known)) or "none"
+            raise InputError(f"the {backend} backend has no option {name!r}; its options: "
+                             f"{valid} (and out=)")
+        what, ok = known[name]
+        if not ok(value):
+            raise InputError(f"option {name}={value!r}: {name} must be {what}")
+
+
 _BACKENDS = {
     "reference": "vpasm.backends.reference",
     "simd": "vpasm.backends.simd",

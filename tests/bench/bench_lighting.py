@@ -96,7 +96,10 @@ def test_lighting(benchmark, backend: str, numerics: str, threads: int, tier: st
         assert_lowers(run)
     execute = get_executor(backend)
     execute(run)  # warm up: compile the plan / the kernel / the shader, fault the pages in
-    rounds = 5 if n >= 1_000_000 else 10
+    # Medians of many rounds: this project's VMs are shared and noisy. The slow executors
+    # (reference, NumPy exact) keep fewer.
+    slow = backend == "reference" or (tier == "numpy" and numerics == "exact")
+    rounds = (3 if slow else 11) if n >= 1_000_000 else 21
     result = benchmark.pedantic(execute, args=(run,), rounds=rounds, iterations=1)
     assert result[1].shape == (n, 4)
     if variant == "out":
@@ -124,7 +127,7 @@ def test_lighting_power_32(benchmark, tier: str, numerics: str, power: float,  #
         assert_lowers(run)
     execute = get_executor("simd")
     execute(run)
-    result = benchmark.pedantic(execute, args=(run,), rounds=5, iterations=1)
+    result = benchmark.pedantic(execute, args=(run,), rounds=11, iterations=1)
     assert result[1].shape == (n, 4)
     benchmark.extra_info.update({"power": power, "threads": threads,
                                  "vertices_per_second": n / benchmark.stats.stats.median})
@@ -146,7 +149,7 @@ def test_thread_scaling(benchmark, numerics: str, threads: int) -> None:  # type
     assert_lowers(run)
     execute = get_executor("simd")
     execute(run)
-    result = benchmark.pedantic(execute, args=(run,), rounds=5, iterations=1)
+    result = benchmark.pedantic(execute, args=(run,), rounds=11, iterations=1)
     assert result[1].shape == (n, 4)
     benchmark.extra_info.update({"threads": threads,
                                  "vertices_per_second": n / benchmark.stats.stats.median})

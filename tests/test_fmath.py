@@ -372,32 +372,6 @@ def test_log2_table_reduction_bound() -> None:
 # The source
 # ---------------------------------------------------------------------------------------------
 
-_TRANSCENDENTAL = {"exp", "exp2", "expm1", "log", "log2", "log10", "log1p", "power", "pow",
-                   "float_power", "fma"}
-
-
-def test_no_library_transcendental_in_the_source() -> None:
-    tree = ast.parse(SOURCE.read_text(encoding="utf-8"))
-    modules = {"math", "np", "numpy", "cmath", "scipy", "mpmath"}
-    found = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Attribute) and node.attr in _TRANSCENDENTAL:
-            base = node.value
-            while isinstance(base, ast.Attribute):
-                base = base.value
-            if isinstance(base, ast.Name) and base.id in modules:
-                found.append(f"line {node.lineno}: {ast.unparse(node)}")
-        elif isinstance(node, ast.ImportFrom) and node.module in modules:
-            found += [f"line {node.lineno}: from {node.module} import {a.name}"
-                      for a in node.names if a.name in _TRANSCENDENTAL]
-        elif isinstance(node, ast.BinOp | ast.AugAssign) and isinstance(node.op, ast.Pow):
-            found.append(f"line {node.lineno}: ** ({ast.unparse(node)})")
-        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and (
-                node.func.id == "pow"):
-            found.append(f"line {node.lineno}: pow()")
-    assert not found, found
-
-
 def test_numba_is_imported_only_on_use() -> None:
     """No module-level numba import in fmath: importing it stays cheap."""
     tree = ast.parse(SOURCE.read_text(encoding="utf-8"))

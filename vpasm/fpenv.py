@@ -71,7 +71,7 @@ def available() -> bool:
         return False
     a = np.full(32, -2.33, dtype=np.float32)
     b = np.full(32, -100.0, dtype=np.float32)
-    tiny = np.full(32, 2.0**-100, dtype=np.float32)
+    tiny = np.full(32, np.ldexp(1.0, -100), dtype=np.float32)
     try:
         with toward_zero_ftz(), np.errstate(all="ignore"):
             s = a + b

@@ -73,7 +73,7 @@ Operand: TypeAlias = npt.ArrayLike
 Term: TypeAlias = "tuple[Operand, Operand] | Operand"
 
 FLT_MAX = np.float32(np.finfo(np.float32).max)
-FLT_MIN = np.float32(2.0**-126)  # smallest normal float32
+FLT_MIN = np.float32(np.ldexp(1.0, -126))  # smallest normal float32
 CANONICAL_NAN_BITS = 0x7FC00000
 CANONICAL_NAN = np.uint32(CANONICAL_NAN_BITS).view(np.float32)
 RCC_MAX = np.uint32(0x5F800000).view(np.float32)  # 2^64, NV_vertex_program1_1 §2.14.1.10.19

@@ -68,7 +68,7 @@ D0, D1 = np.float64(0.0), np.float64(1.0)
 NAN32 = np.uint32(0x7FC00000).view(np.float32)  # the canonical +NaN
 NAN64 = np.float64(np.nan)
 FLT_MAX = np.float32(np.finfo(np.float32).max)
-FLT_MIN = np.float32(2.0**-126)
+FLT_MIN = np.float32(math.ldexp(1.0, -126))
 RCC_LO, RCC_HI = np.float32(RCC_MIN), np.float32(RCC_MAX)
 LIT_MAX32, LIT_MAX64 = np.float32(LIT_POWER_MAX), np.float64(LIT_POWER_MAX)
 INT_POWER_MAX = 16
@@ -79,8 +79,7 @@ _F64_2P128_BITS = np.int64(1151 << 52)  # 2^128
 _F64_INF_BITS = np.int64(2047 << 52)
 _EXACT_FRAC_MAX = np.float64(np.nextafter(1.0, 0.0))
 _SIGN32 = np.int32(-0x80000000)
-_TWO126 = np.float32(2.0**126)
-F_HALF, F2, F_INF = np.float32(0.5), np.float32(2.0), np.float32(np.inf)
+F_INF = np.float32(np.inf)
 _FLT_MAX_BITS = np.int32(0x7F7FFFFF)
 _NAN32_BITS = np.int32(0x7FC00000)
 
@@ -332,8 +331,8 @@ def hardware_mode() -> bool:
     overflow truncated to FLT_MAX, and round to nearest again afterwards."""
     if platform.machine().lower() not in ("x86_64", "amd64"):
         return False
-    a = np.array([-2.33, 2.0**-100, 3e38], dtype=np.float32)
-    b = np.array([-100.0, 2.0**-40, 10.0], dtype=np.float32)
+    a = np.array([-2.33, math.ldexp(1.0, -100), 3e38], dtype=np.float32)
+    b = np.array([-100.0, math.ldexp(1.0, -40), 10.0], dtype=np.float32)
     out = np.zeros(9, dtype=np.float32)
     try:
         _probe(a, b, out)
@@ -537,28 +536,21 @@ def spec_neg(a: np.float32) -> np.float32:
 def spec_add(a: np.float32, b: np.float32) -> np.float32:
     """numerics._rz_add: the float32 sum rounded toward zero (operands free of denormals).
 
-    Knuth's TwoSum gives the round-to-nearest sum s and its exact residual e (s + e is the
-    exact sum); where e is nonzero and of the other sign, s was rounded away from zero and the
-    answer is one step toward zero from it. Operands from 2^126 up could overflow TwoSum's
-    intermediate steps, so both are halved first and the result doubled (exact: the halved
-    smaller operand changes only where it is too small to matter but by its sign); a doubled
-    result past FLT_MAX truncates to FLT_MAX. Selects, not branches, and float32 only: this
-    is the hot operation of a spec kernel, and it vectorises."""
+    The float64 sum d of two float32 values is exact unless their exponents lie more than 29
+    apart; then the smaller one is less than 2^-29 of the larger, the exact sum lies within one
+    float32 ulp of the larger, and d truncates to the right float32 -- except where d rounded
+    to the larger operand itself while the smaller one, of the other sign, pulled the exact
+    sum below it: then the answer is one step toward zero from it. (The same bits as
+    numerics' TwoSum form, in fewer vector instructions; this is the software kernels' hot
+    operation.)"""
     _inline()
-    big = (abs(a) >= _TWO126) | (abs(b) >= _TWO126)
-    x = a * (F_HALF if big else F1)
-    y = b * (F_HALF if big else F1)
-    s = x + y
-    bv = s - x
-    e = (x - (s - bv)) + (y - bv)
-    sb = f32_bits(s)
-    away = (e != 0) & ((sb ^ f32_bits(e)) < 0)
-    r = f32_from_bits(np.int32(sb - np.int32(1)) if away else sb) * (F2 if big else F1)
-    finite = s - s == 0  # else an Inf or NaN operand (halves do not overflow): s is the answer
-    r = (FLT_MAX if r > 0 else -FLT_MAX) if (finite & (abs(r) == F_INF)) else r
-    r = r if finite else (s if s == s else NAN32)
-    rb = f32_bits(r)
-    return f32_from_bits(rb & _SIGN32) if (rb & np.int32(0x7FFFFFFF)) < 0x800000 else r
+    fa, fb = np.float64(a), np.float64(b)
+    d = fa + fb
+    rb = _rz_finish(d)
+    opposite = (f32_bits(a) ^ f32_bits(b)) < 0
+    absorbed = ((d == fa) & (b != 0) & (abs(a) != F_INF)) | (
+        (d == fb) & (a != 0) & (abs(b) != F_INF))
+    return f32_from_bits(np.int32(rb - np.int32(1)) if (opposite & absorbed) else rb)
 
 
 @jit

@@ -29,7 +29,7 @@ from typing import Any
 import numba
 import numpy as np
 from numba.core import cgutils, types
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 
 from .. import fmath
 from ..numerics import ARL_MAX, ARL_MIN, LIT_POWER_MAX, RCC_MAX, RCC_MIN
@@ -70,7 +70,6 @@ NAN64 = np.float64(np.nan)
 FLT_MAX = np.float32(np.finfo(np.float32).max)
 FLT_MIN = np.float32(math.ldexp(1.0, -126))
 RCC_LO, RCC_HI = np.float32(RCC_MIN), np.float32(RCC_MAX)
-LIT_MAX32, LIT_MAX64 = np.float32(LIT_POWER_MAX), np.float64(LIT_POWER_MAX)
 INT_POWER_MAX = 16
 _TRUNC29 = np.int64(-(1 << 29))  # clears float64's low 29 fraction bits (0xFFFFFFFFE0000000)
 _ABS64 = np.int64(0x7FFFFFFFFFFFFFFF)
@@ -86,16 +85,27 @@ _NAN32_BITS = np.int32(0x7FC00000)
 
 # --------------------------------------------------------------------------- shared pieces
 
-@jit
-def canon32(x: np.float32) -> np.float32:
-    _inline()
-    return x if x == x else NAN32
+def like(x, v):  # (no annotations: numba matches an overload by its signature)
+    """``v`` as a value of ``x``'s float type (float32 or float64): lets one definition serve
+    spec's float32 and exact's float64 (compiled code only)."""
+    raise NotImplementedError("vpasm.backends.scalar.like is for compiled code")
+
+
+@overload(like, inline="always")
+def _like(x, v):
+    if isinstance(x, types.Float) and x.bitwidth == 32:
+        return lambda x, v: np.float32(v)
+    return lambda x, v: np.float64(v)
 
 
 @jit
-def canon64(x: np.float64) -> np.float64:
+def canon(x: Any) -> Any:
+    """x, or the canonical +NaN of its type (0x7FC00000, 0x7FF8000000000000) if x is NaN."""
     _inline()
-    return x if x == x else NAN64
+    return x if x == x else like(x, np.nan)
+
+
+canon32 = canon64 = canon
 
 
 @jit
@@ -108,18 +118,16 @@ def ftz32(x: np.float32) -> np.float32:
 
 
 @jit
-def gather32(column: np.ndarray, a0: np.int32, offset: np.int32) -> np.float32:
+def gather(column: np.ndarray, a0: np.int32, offset: np.int32) -> Any:
     """simd._gather: relative reads outside 0..95 read 0 (§2.14.1.9)."""
     _inline()
     addr = a0 + offset
-    return column[addr] if ((addr >= 0) & (addr < column.shape[0])) else F0
+    inside = (addr >= 0) & (addr < column.shape[0])
+    v = column[addr if inside else 0]
+    return v if inside else like(v, 0.0)
 
 
-@jit
-def gather64(column: np.ndarray, a0: np.int32, offset: np.int32) -> np.float64:
-    _inline()
-    addr = a0 + offset
-    return column[addr] if ((addr >= 0) & (addr < column.shape[0])) else D0
+gather32 = gather64 = gather
 
 
 @jit
@@ -135,23 +143,28 @@ def arl(f: float) -> np.int32:
     return np.int32(f)
 
 
-@jit
-def order32(x: np.float32) -> np.int32:
-    """numerics._order_key: -NaN < -Inf < ... < -0 < +0 < ... < +Inf < +NaN as integers."""
-    _inline()
-    i = f32_bits(x)
-    mag = i & np.int32(0x7FFFFFFF)
-    mag = mag if mag < np.int32(0x7F800001) else np.int32(0x7F800001)
-    return mag ^ (i >> np.int32(31))
+def order(x):
+    """numerics._order_key: -NaN < -Inf < ... < -0 < +0 < ... < +Inf < +NaN as integers
+    (compiled code only)."""
+    raise NotImplementedError("vpasm.backends.scalar.order is for compiled code")
 
 
-@jit
-def order64(x: np.float64) -> np.int64:
-    _inline()
-    i = f64_bits(x)
-    mag = i & _ABS64
-    mag = mag if mag < np.int64(0x7FF0000000000001) else np.int64(0x7FF0000000000001)
-    return mag ^ (i >> np.int64(63))
+@overload(order, inline="always")
+def _order(x):
+    if isinstance(x, types.Float) and x.bitwidth == 32:
+        def key32(x):
+            i = f32_bits(x)
+            mag = i & np.int32(0x7FFFFFFF)
+            mag = mag if mag < np.int32(0x7F800001) else np.int32(0x7F800001)
+            return mag ^ (i >> np.int32(31))
+        return key32
+
+    def key64(x):
+        i = f64_bits(x)
+        mag = i & _ABS64
+        mag = mag if mag < np.int64(0x7FF0000000000001) else np.int64(0x7FF0000000000001)
+        return mag ^ (i >> np.int64(63))
+    return key64
 
 
 @jit
@@ -170,13 +183,13 @@ def _rz_finish(s: np.float64) -> np.int32:
 
 
 @jit
-def _int_power32(y: np.float32, k: int) -> np.float32:
-    """numerics._int_power in float32: binary exponentiation (numerics.int_power_steps)."""
+def int_power(y: Any, k: int) -> Any:
+    """numerics._int_power in y's type: binary exponentiation (numerics.int_power_steps)."""
     _inline()
     e = abs(k)
     if e == 0:
-        return F1
-    result = F0
+        return like(y, 1.0)
+    result = like(y, 0.0)
     have = False
     base = y
     while e:
@@ -186,38 +199,16 @@ def _int_power32(y: np.float32, k: int) -> np.float32:
         e >>= 1
         if e:
             base = base * base
-    return F1 / result if k < 0 else result
+    return like(y, 1.0) / result if k < 0 else result
 
 
 @jit
-def _int_power64(y: np.float64, k: int) -> np.float64:
+def recip(r: Any) -> Any:
     _inline()
-    e = abs(k)
-    if e == 0:
-        return D1
-    result = D0
-    have = False
-    base = y
-    while e:
-        if e & 1:
-            result = result * base if have else base
-            have = True
-        e >>= 1
-        if e:
-            base = base * base
-    return D1 / result if k < 0 else result
+    return like(r, 1.0) / r
 
 
-@jit
-def recip32(r: np.float32) -> np.float32:
-    _inline()
-    return F1 / r
-
-
-@jit
-def recip64(r: np.float64) -> np.float64:
-    _inline()
-    return D1 / r
+recip32 = recip64 = recip
 
 
 @jit
@@ -227,30 +218,84 @@ def _small_integer(w: float) -> bool:
 
 
 @jit
-def _log_parts32(a: np.float32, qz: np.float32) -> tuple[np.float32, np.float32, np.float32]:
-    """numerics._log_parts for one float32 |t|: (Exponent, Mantissa in [1, 2), qz)."""
+def log_parts(a: Any, qz: Any) -> Any:
+    """numerics._log_parts for one |t| (float32 or float64): (Exponent, Mantissa in [1, 2),
+    qz), with LOG's special values."""
     _inline()
     if a != a:
         return a, a, qz
     if a == 0:
-        return np.float32(-np.inf), F1, np.float32(-np.inf)
+        return like(a, -np.inf), like(a, 1.0), like(a, -np.inf)
     if a == np.inf:
-        return np.float32(np.inf), F1, np.float32(np.inf)
+        return like(a, np.inf), like(a, 1.0), like(a, np.inf)
     m, e = math.frexp(np.float64(a))
-    return np.float32(e - 1), np.float32(m * 2.0), qz
+    return like(a, e - 1), like(a, m * 2.0), qz
 
 
 @jit
-def _log_parts64(a: np.float64, qz: np.float64) -> tuple[np.float64, np.float64, np.float64]:
+def rtl_min(a: Any, b: Any) -> Any:
+    """MIN per the RTL (``a < b ? a : b``); any NaN operand gives +NaN (spec, exact)."""
     _inline()
-    if a != a:
-        return a, a, qz
-    if a == 0:
-        return -np.inf, D1, -np.inf
-    if a == np.inf:
-        return np.inf, D1, np.inf
-    m, e = math.frexp(a)
-    return np.float64(e - 1), m * 2.0, qz
+    return like(a, np.nan) if ((a != a) | (b != b)) else (a if a < b else b)
+
+
+@jit
+def rtl_max(a: Any, b: Any) -> Any:
+    _inline()
+    return like(a, np.nan) if ((a != a) | (b != b)) else (a if a >= b else b)
+
+
+@jit
+def rtl_slt(a: Any, b: Any) -> Any:
+    """SLT in the §2.14.1.11 total order (spec, exact)."""
+    _inline()
+    return like(a, 1.0) if order(a) < order(b) else like(a, 0.0)
+
+
+@jit
+def rtl_sge(a: Any, b: Any) -> Any:
+    _inline()
+    return like(a, 1.0) if order(a) >= order(b) else like(a, 0.0)
+
+
+@jit
+def rtl_abs(a: Any) -> Any:
+    """ABS per the RTL ``t >= 0 ? t : -t`` (so ABS(-0) = -0); NaN gives +NaN."""
+    _inline()
+    return canon(a if a >= 0 else -a)
+
+
+@jit
+def rcc_clamp(u: Any) -> Any:
+    """numerics._rcc_clamp: the magnitude into [2^-64, 2^64], the sign kept (a NaN passes both
+    comparisons)."""
+    _inline()
+    m = abs(u)
+    lo, hi = like(u, RCC_LO), like(u, RCC_HI)
+    m = lo if m < lo else (hi if m > hi else m)
+    return like(u, math.copysign(m, u))
+
+
+@jit
+def lit_clamp(w: Any) -> Any:
+    """LIT's power clamped to +-(128 - 1/256) (a NaN passes)."""
+    _inline()
+    c = like(w, LIT_POWER_MAX)
+    return -c if w < -c else (c if w > c else w)
+
+
+@jit
+def lit_y(x: Any) -> Any:
+    """LIT's destination.y: t.x with negative values (not -0) replaced by +0."""
+    _inline()
+    return like(x, 0.0) if x < 0 else x
+
+
+@jit
+def lit_base(y: Any) -> Any:
+    """numerics._lit_clamp's base: y < 0 (not -0) -> +0, then |y|."""
+    _inline()
+    return abs(like(y, 0.0) if y < 0 else y)
 
 
 # --------------------------------------------------------------------------- the CPU's mode
@@ -392,8 +437,8 @@ def fast_mul(a: np.float32, b: np.float32) -> np.float32:
 
 @jit
 def fast_min(a: np.float32, b: np.float32) -> np.float32:
-    _inline()
     # np.minimum: a NaN operand gives NaN; between equal values (-0, +0) the second operand.
+    _inline()
     return a if ((a < b) | (a != a)) else b
 
 
@@ -435,12 +480,8 @@ def fast_rsq(a: np.float32) -> np.float32:
 
 @jit
 def fast_rcc(a: np.float32) -> np.float32:
-    """RCP, then numerics._rcc_clamp (a NaN passes both comparisons)."""
     _inline()
-    u = F1 / a
-    m = abs(u)
-    m = RCC_LO if m < RCC_LO else (RCC_HI if m > RCC_HI else m)
-    return np.float32(math.copysign(m, u))
+    return rcc_clamp(F1 / a)
 
 
 @jit
@@ -457,7 +498,7 @@ def fast_exp(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
     if fl != fl:
         return t, t, t
     if fl > 127:
-        return np.float32(np.inf), F0, np.float32(np.inf)
+        return F_INF, F0, F_INF
     if fl < -149:
         return F0, F0, F0
     k = np.int32(fl)
@@ -471,21 +512,10 @@ def fast_exp(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
 def fast_log(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
     _inline()
     a = abs(t)
-    return _log_parts32(a, fmath.log2_32(a))
+    return log_parts(a, fmath.log2_32(a))
 
 
-@jit
-def fast_lit_y(x: np.float32) -> np.float32:
-    """LIT's destination.y: t.x with negative values (not -0) replaced by +0."""
-    _inline()
-    return F0 if x < F0 else x
-
-
-@jit
-def fast_lit_base(y: np.float32) -> np.float32:
-    """numerics._lit_clamp's base: y < 0 (not -0) -> +0, then |y|."""
-    _inline()
-    return abs(F0 if y < F0 else y)
+fast_lit_y, fast_lit_base = lit_y, lit_base
 
 
 @jit
@@ -494,9 +524,7 @@ def fast_lit_general(y: np.float32, w: np.float32) -> np.float32:
     float32 pow (`fmath.pow_32`: 2^(w log2 y), short series in float64; a kernel with a
     constant non-integer power calls this directly, no loop, so its vertex loop vectorises)."""
     _inline()
-    c = LIT_MAX32
-    w = -c if w < -c else (c if w > c else w)
-    return fmath.pow_32(y, w)
+    return fmath.pow_32(y, lit_clamp(w))
 
 
 @jit
@@ -504,18 +532,15 @@ def fast_lit_power(y: np.float32, w: np.float32) -> np.float32:
     """LIT's power of a clamped base: multiplied out for small integers, else
     `fast_lit_general`."""
     _inline()
-    c = LIT_MAX32
-    wc = -c if w < -c else (c if w > c else w)
-    if _small_integer(wc):
-        return _int_power32(y, int(wc))
-    return fast_lit_general(y, w)
+    wc = lit_clamp(w)
+    return int_power(y, int(wc)) if _small_integer(wc) else fast_lit_general(y, w)
 
 
 @jit
 def fast_lit(x: np.float32, y: np.float32, w: np.float32) -> tuple[np.float32, np.float32]:
     _inline()
-    ly = fast_lit_y(x)
-    return ly, (fast_lit_power(fast_lit_base(y), w) if ly > F0 else F0)
+    ly = lit_y(x)
+    return ly, (fast_lit_power(lit_base(y), w) if ly > F0 else F0)
 
 
 # --------------------------------------------------------------------------- spec
@@ -526,10 +551,7 @@ def spec_condition(a: np.float32) -> np.float32:
     return ftz32(a)
 
 
-@jit
-def spec_neg(a: np.float32) -> np.float32:
-    _inline()
-    return -a
+spec_neg = fast_neg
 
 
 @jit
@@ -567,41 +589,15 @@ def spec_mul(a: np.float32, b: np.float32) -> np.float32:
     return F0 if ((a == 0) | (b == 0)) else f32_from_bits(rb)  # §2.14.1.11, also Inf and NaN
 
 
-@jit
-def spec_min(a: np.float32, b: np.float32) -> np.float32:
-    _inline()
-    return NAN32 if ((a != a) | (b != b)) else (a if a < b else b)
-
-
-@jit
-def spec_max(a: np.float32, b: np.float32) -> np.float32:
-    _inline()
-    return NAN32 if ((a != a) | (b != b)) else (a if a >= b else b)
-
-
-@jit
-def spec_slt(a: np.float32, b: np.float32) -> np.float32:
-    _inline()
-    return F1 if order32(a) < order32(b) else F0
-
-
-@jit
-def spec_sge(a: np.float32, b: np.float32) -> np.float32:
-    _inline()
-    return F1 if order32(a) >= order32(b) else F0
-
-
-@jit
-def spec_abs(a: np.float32) -> np.float32:
-    _inline()
-    return canon32(a if a >= 0 else -a)
+spec_min, spec_max, spec_slt, spec_sge, spec_abs = rtl_min, rtl_max, rtl_slt, rtl_sge, rtl_abs
+spec_canon = canon
 
 
 @jit
 def spec_round(r: np.float64) -> np.float32:
     """numerics._rn32: float64 to the nearest float32, flushed, NaN -> +NaN."""
     _inline()
-    return canon32(ftz32(np.float32(r)))
+    return canon(ftz32(np.float32(r)))
 
 
 @jit
@@ -619,22 +615,10 @@ def spec_rsq(a: np.float32) -> np.float32:
 @jit
 def spec_rcc(a: np.float32) -> np.float32:
     _inline()
-    u = spec_rcp(a)
-    m = abs(u)
-    m = RCC_LO if m < RCC_LO else (RCC_HI if m > RCC_HI else m)
-    return canon32(np.float32(math.copysign(m, u)))
+    return canon(rcc_clamp(spec_rcp(a)))
 
 
-@jit
-def spec_canon(a: np.float32) -> np.float32:
-    _inline()
-    return canon32(a)
-
-
-@jit
-def spec_arl(a: np.float32) -> np.int32:
-    _inline()
-    return arl(np.floor(a))
+spec_arl = fast_arl
 
 
 @jit
@@ -648,7 +632,7 @@ def spec_exp(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
     if fl < -126:
         return F0, F0, F0
     if fl > 127:
-        return np.float32(np.inf), F0, np.float32(np.inf)
+        return F_INF, F0, F_INF
     qx = f32_from_bits((np.int32(fl) + np.int32(127)) << np.int32(23))
     qy = spec_add(t, -fl)
     return qx, qy, qx * np.float32(fmath.exp2_64(np.float64(qy)))
@@ -660,19 +644,19 @@ def spec_log(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
     a = abs(t)
     if a != a:
         return NAN32, NAN32, NAN32
-    return _log_parts32(a, np.float32(fmath.log2_64(np.float64(a))))
+    return log_parts(a, np.float32(fmath.log2_64(np.float64(a))))
 
 
 @jit
 def spec_lit_y(x: np.float32) -> np.float32:
     _inline()
-    return canon32(F0 if x < F0 else x)
+    return canon(lit_y(x))
 
 
 @jit
 def spec_lit_base(y: np.float32) -> np.float64:
     _inline()
-    return np.float64(abs(F0 if y < F0 else y))
+    return np.float64(lit_base(y))
 
 
 @jit
@@ -680,9 +664,7 @@ def spec_lit_general(y: np.float64, w: np.float32) -> np.float32:
     """LIT's power that is no small integer: vpasm's own float64 exp2(w * log2 y) with
     0 * x = +0, rounded to the nearest float32."""
     _inline()
-    c = LIT_MAX32
-    w = -c if w < -c else (c if w > c else w)
-    return spec_round(fmath.pow_64_zero_rule(y, np.float64(w)))
+    return spec_round(fmath.pow_64_zero_rule(y, np.float64(lit_clamp(w))))
 
 
 @jit
@@ -690,11 +672,8 @@ def spec_lit_power(y: np.float64, w: np.float32) -> np.float32:
     """LIT's power in float64: multiplied out for small integers (rounded to the nearest
     float32), else `spec_lit_general`."""
     _inline()
-    c = LIT_MAX32
-    wc = -c if w < -c else (c if w > c else w)
-    if _small_integer(wc):
-        return spec_round(_int_power64(y, int(wc)))
-    return spec_lit_general(y, w)
+    wc = lit_clamp(w)
+    return spec_round(int_power(y, int(wc))) if _small_integer(wc) else spec_lit_general(y, w)
 
 
 @jit
@@ -706,86 +685,50 @@ def spec_lit(x: np.float32, y: np.float32, w: np.float32) -> tuple[np.float32, n
 
 # --------------------------------------------------------------------------- exact
 
-@jit
-def exact_neg(a: np.float64) -> np.float64:
-    _inline()
-    return -a
+exact_neg = fast_neg
 
 
 @jit
 def exact_add(a: np.float64, b: np.float64) -> np.float64:
     _inline()
-    return canon64(a + b)
+    return canon(a + b)
 
 
 @jit
 def exact_sub(a: np.float64, b: np.float64) -> np.float64:
     _inline()
-    return canon64(a + (-b))
+    return canon(a + (-b))
 
 
 @jit
 def exact_mul(a: np.float64, b: np.float64) -> np.float64:
     _inline()
-    return D0 if (a == 0 or b == 0) else canon64(a * b)  # §2.14.1.11: 0 * x = +0
+    return D0 if ((a == 0) | (b == 0)) else canon(a * b)  # §2.14.1.11: 0 * x = +0
 
 
-@jit
-def exact_min(a: np.float64, b: np.float64) -> np.float64:
-    _inline()
-    return NAN64 if ((a != a) | (b != b)) else (a if a < b else b)
-
-
-@jit
-def exact_max(a: np.float64, b: np.float64) -> np.float64:
-    _inline()
-    return NAN64 if ((a != a) | (b != b)) else (a if a >= b else b)
-
-
-@jit
-def exact_slt(a: np.float64, b: np.float64) -> np.float64:
-    _inline()
-    return D1 if order64(a) < order64(b) else D0
-
-
-@jit
-def exact_sge(a: np.float64, b: np.float64) -> np.float64:
-    _inline()
-    return D1 if order64(a) >= order64(b) else D0
-
-
-@jit
-def exact_abs(a: np.float64) -> np.float64:
-    _inline()
-    return canon64(a if a >= 0 else -a)
+exact_min, exact_max, exact_slt, exact_sge, exact_abs = rtl_min, rtl_max, rtl_slt, rtl_sge, \
+    rtl_abs
 
 
 @jit
 def exact_rcp(a: np.float64) -> np.float64:
     _inline()
-    return canon64(1.0 / a)
+    return canon(1.0 / a)
 
 
 @jit
 def exact_rsq(a: np.float64) -> np.float64:
     _inline()
-    return canon64(1.0 / math.sqrt(abs(a)))
+    return canon(1.0 / math.sqrt(abs(a)))
 
 
 @jit
 def exact_rcc(a: np.float64) -> np.float64:
     _inline()
-    u = exact_rcp(a)
-    m = abs(u)
-    lo, hi = np.float64(RCC_LO), np.float64(RCC_HI)
-    m = lo if m < lo else (hi if m > hi else m)
-    return canon64(math.copysign(m, u))
+    return canon(rcc_clamp(exact_rcp(a)))
 
 
-@jit
-def exact_arl(a: np.float64) -> np.int32:
-    _inline()
-    return arl(np.floor(a))
+exact_arl = fast_arl
 
 
 @jit
@@ -811,41 +754,27 @@ def exact_log(t: np.float64) -> tuple[np.float64, np.float64, np.float64]:
     a = abs(t)
     if a != a:
         return NAN64, NAN64, NAN64
-    return _log_parts64(a, fmath.log2_64(a))
+    return log_parts(a, fmath.log2_64(a))
 
 
-@jit
-def exact_lit_y(x: np.float64) -> np.float64:
-    _inline()
-    return canon64(D0 if x < D0 else x)
-
-
-@jit
-def exact_lit_base(y: np.float64) -> np.float64:
-    _inline()
-    return abs(D0 if y < D0 else y)
+exact_lit_y, exact_lit_base = spec_lit_y, lit_base
 
 
 @jit
 def exact_lit_general(y: np.float64, w: np.float64) -> np.float64:
     _inline()
-    c = LIT_MAX64
-    w = -c if w < -c else (c if w > c else w)
-    return canon64(fmath.pow_64_zero_rule(y, w))
+    return canon(fmath.pow_64_zero_rule(y, lit_clamp(w)))
 
 
 @jit
 def exact_lit_power(y: np.float64, w: np.float64) -> np.float64:
     _inline()
-    c = LIT_MAX64
-    wc = -c if w < -c else (c if w > c else w)
-    if _small_integer(wc):
-        return canon64(_int_power64(y, int(wc)))
-    return exact_lit_general(y, w)
+    wc = lit_clamp(w)
+    return canon(int_power(y, int(wc))) if _small_integer(wc) else exact_lit_general(y, w)
 
 
 @jit
 def exact_lit(x: np.float64, y: np.float64, w: np.float64) -> tuple[np.float64, np.float64]:
     _inline()
-    ly = exact_lit_y(x)
-    return ly, (exact_lit_power(exact_lit_base(y), w) if ly > D0 else D0)
+    ly = spec_lit_y(x)
+    return ly, (exact_lit_power(lit_base(y), w) if ly > D0 else D0)

@@ -18,6 +18,8 @@ bench: $(STAMP) system-deps
 	@mkdir -p out
 	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds --benchmark-sort=name --benchmark-json=out/bench.json tests/bench/bench_lighting.py
 	$(PY) tests/bench/summary.py out/bench.json
+	$(PY) tests/bench/interleaved.py
+	$(PY) tests/bench/interleaved.py
 
 # vpasm.fmath's accuracy: exhaustive over float32, sampled over float64 (minutes; not in CI).
 accuracy: $(STAMP)

@@ -43,6 +43,7 @@ import numpy as np
 
 from .. import numerics as nm
 from . import RunInputs, parallel, scalar
+from .plan import Buf, Const, Op, Plan
 
 # Attribute dtypes the kernel reads (others keep the NumPy plan, which converts anything).
 _ATTRIBUTE_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
@@ -131,8 +132,6 @@ class _Source:
 
     def val(self, v: Any) -> str:
         """The kernel's name for a plan operand: a table local or a buffer's local."""
-        from .simd import Buf, Const
-
         if isinstance(v, Const):
             return self.const(v.value)
         if isinstance(v, Buf):
@@ -276,15 +275,13 @@ _CONDITION = {"spec": "{}", "fast": "{}", "exact": "{}"}
 BLOCK = 256
 
 
-def lower(plan: Any, inputs: RunInputs) -> Lowered | None:
-    """The kernel for ``plan`` (a `simd.Plan`, any policy): attributes in, outputs out, every
+def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
+    """The kernel for ``plan`` (any policy): attributes in, outputs out, every
     step inside. None where there is nothing to run (a plan of constants only costs NumPy
     nothing). (Whether a run's attributes suit it is `accepts`: a plan serves every attribute
     dtype.)"""
     if not (plan.ops or plan.loads):
         return None
-    from .simd import Buf, Const
-
     attrs = tuple(sorted({attr for _, attr, _ in plan.loads}))
     src = _Source(plan.numerics, hardware=plan.hardware and hardware_mode())
     for buf, attr, comp in plan.loads:
@@ -314,7 +311,7 @@ def lower(plan: Any, inputs: RunInputs) -> Lowered | None:
                         *(f"o{j}" for j in range(len(outputs)))], attrs, outputs)
 
 
-def _step(src: _Source, op: Any) -> None:
+def _step(src: _Source, op: Op) -> None:
     """Append plan step ``op`` as a call of its scalar twin (`scalar`)."""
     out = ", ".join(f"b{b}" for b in op.outs)
     if op.name == "gather":  # simd._gather: reads outside 0..95 give 0 (§2.14.1.9)
@@ -334,12 +331,10 @@ def _step(src: _Source, op: Any) -> None:
 _LIT_ROUND = {"fast": "{}", "spec": "S.spec_round({})", "exact": "S.canon64({})"}
 
 
-def _lit(src: _Source, op: Any) -> bool:
+def _lit(src: _Source, op: Op) -> bool:
     """LIT where the power is a compile-time constant: the multiplies of an integer power
     written out (numerics.int_power_steps), or, with a constant base too, folded. False for
     a per-vertex power (the step is then one call of the policy's ``lit``)."""
-    from .simd import Const
-
     x, y, w = op.args
     if not isinstance(w, Const):
         return False

@@ -25,7 +25,6 @@ import threading
 import warnings
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
 
@@ -38,66 +37,12 @@ from ..errors import InputError
 from ..ir import Program, RegFile, SrcReg
 from ..isa import NUM_PARAMS
 from . import RunInputs, canonical_nans, default_component, parallel
+from .plan import Buf, Const, Op, Plan, Value
 
 # Vertices per chunk (measured on the lecture program, 2-core x86-64): one thread is fastest
 # with chunks whose ~12 live buffers stay in L2/L3; several threads need longer NumPy calls,
 # or CPython's GIL hand-offs between short calls cost more than the second core gives.
 DEFAULT_CHUNK = {1: 65536, 2: 131072}
-
-
-@dataclass(frozen=True)
-class Const:
-    """A value known when the program is compiled (a 0-d array of the policy dtype)."""
-
-    value: Any
-
-    @property
-    def key(self) -> tuple[str, bytes]:
-        return ("c", np.asarray(self.value).tobytes())
-
-
-@dataclass(frozen=True)
-class Buf:
-    """A per-vertex value: the output of plan step ``op`` (or an attribute component)."""
-
-    id: int
-
-    @property
-    def key(self) -> tuple[str, int]:
-        return ("b", self.id)
-
-
-Value = Const | Buf
-
-
-@dataclass
-class Op:
-    """One plan step: ``fn(*args)`` -> the buffers ``outs`` (several for EXP, LOG, LIT)."""
-
-    fn: Callable[..., Any]
-    args: tuple[Value | Any, ...]
-    outs: tuple[int, ...]
-    takes_out: bool = False  # fn accepts out= (only with one output)
-    name: str = ""
-    rz: bool = False  # runs in the CPU's round-toward-zero mode (hardware spec path)
-
-
-@dataclass
-class Plan:
-    """A compiled program: attribute loads, steps, and where each output component comes from."""
-
-    numerics: nm.Numerics
-    loads: list[tuple[int, int, int]] = field(default_factory=list)  # (buf, attribute, comp)
-    ops: list[Op] = field(default_factory=list)
-    results: dict[int, list[Value]] = field(default_factory=dict)  # output -> 4 values
-    slots: dict[int, int] = field(default_factory=dict)  # buffer id -> storage slot
-    nslots: int = 0
-    int_bufs: set[int] = field(default_factory=set)  # buffers holding A0 (int32)
-    condition_loads: bool = False  # spec: flush denormal inputs as they are loaded
-    hardware: bool = False  # spec's add/mul on the CPU's round-toward-zero mode (fpenv)
-    # The fused tier's form of the plan: a fused.Lowered, False when there is none (or a
-    # kernel failed), None before lowering (see _tier).
-    fused: Any = None
 
 
 class Compiler:

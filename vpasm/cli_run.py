@@ -91,7 +91,7 @@ def _program(path: str) -> Any:
 
 
 def cmd_run(args: argparse.Namespace, out: Console) -> int:
-    from .cli import write_atomic
+    from ._io import write_atomic
 
     program = _program(args.file)
     attributes = parse_attributes(args.attr)

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from . import check, parse, run
-from .cli import write_atomic
+from ._io import write_atomic
 from .errors import VPError
 from .lighting import LectureLighting
 from .meshes import tetra_sphere

@@ -330,7 +330,7 @@ def write_png(path: str | Path, image: Image) -> Path:
     """Write ``image`` as a PNG at ``path`` atomically (a temporary file, then a rename)."""
     from PIL import Image as PILImage
 
-    from .cli import write_atomic
+    from ._io import write_atomic
 
     p = Path(path)
     if p.suffix.lower() != ".png":

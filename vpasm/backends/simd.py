@@ -11,11 +11,11 @@ into preallocated buffers (``out=``), on several threads (NumPy releases the GIL
 loops). Every arithmetic step goes through the same numerics policy as the reference executor,
 in the same order, so the two agree to the bit.
 
-Under ``fast`` a hot plan (or every plan, with ``jit="always"``) instead runs on the fused tier
-(`vpasm.backends.fused`): the same plan lowered to one compiled loop over the vertices, with
-the same bits and about three times the speed, since the values stay in registers and each
-thread runs its share of the vertices without the GIL; a plan with steps that must stay NumPy
-calls (EXP, LOG, some LITs) runs its chunks with the runs of steps between them as kernels.
+A hot plan (or every plan, with ``jit="always"``), under any policy, instead runs on the
+compiled tier (`vpasm.backends.fused`): the same plan lowered to one compiled loop over the
+vertices, with the same bits and three to six times the speed, since the values stay in
+registers, LLVM vectorises the loop and each thread runs its share of the vertices without the
+GIL.
 """
 
 from __future__ import annotations

@@ -149,7 +149,7 @@ def order(x):
     raise NotImplementedError("vpasm.backends.scalar.order is for compiled code")
 
 
-@overload(order, inline="always")
+@overload(order)  # (LLVM inlines it; numba-IR inlining of its selects warns)
 def _order(x):
     if isinstance(x, types.Float) and x.bitwidth == 32:
         def key32(x):

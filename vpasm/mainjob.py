@@ -19,17 +19,18 @@ from pathlib import Path
 import numpy as np
 
 from . import check, parse, run
-from ._io import write_atomic
+from ._io import SOURCE_TREE, shipped, write_atomic
 from .errors import VPError
 from .lighting import LectureLighting
 from .meshes import tetra_sphere
 
-ROOT = Path(__file__).resolve().parent.parent
+# Output next to the project in a checkout (make run); in the working folder when installed.
+ROOT = SOURCE_TREE if SOURCE_TREE is not None else Path.cwd()
 
 
 def check_programs() -> int:
     bad = 0
-    paths = sorted((ROOT / "programs").glob("*.vp"))
+    paths = sorted(shipped("programs").glob("*.vp"))
     for path in paths:
         source = path.read_text()
         diagnostics = check(source, path.name)
@@ -41,7 +42,7 @@ def check_programs() -> int:
 
 
 def lecture_lighting(out_dir: Path, depth: int = 6) -> dict[str, np.ndarray]:
-    program = parse((ROOT / "programs" / "lecture_lighting.vp").read_text(),
+    program = parse(shipped("programs", "lecture_lighting.vp").read_text(),
                     "lecture_lighting.vp")
     sphere = tetra_sphere(depth)
     scene = LectureLighting()

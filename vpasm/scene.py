@@ -29,6 +29,7 @@ from typing import Any, Final, NoReturn
 import numpy as np
 
 from . import meshes as _meshes
+from ._io import shipped
 from .analysis import usage
 from .errors import InputError
 from .ir import Program
@@ -51,9 +52,8 @@ from .meshes import Mesh
 from .runtime import attribute_index
 from .transforms import look_at, ortho, perspective, rotate, scale, translate
 
-ROOT: Final = Path(__file__).resolve().parent.parent
-#: The example scenes (examples/scenes/*.toml).
-SCENES: Final = ROOT / "examples" / "scenes"
+#: The example scenes (examples/scenes/*.toml; shipped in the package too).
+SCENES: Final = shipped("examples", "scenes")
 
 __all__ = [
     "SCENES",
@@ -920,8 +920,14 @@ def loads_scene(text: str, name: str = "<scene>", base: str | Path = ".") -> Sce
 
 
 def load_scene(path: str | Path) -> Scene:
-    """Read and check the scene file at ``path`` (messages name it as given)."""
+    """Read and check the scene file at ``path`` (messages name it as given). A bare name that
+    is no file here but one of the example scenes (``lecture``, ``sphere_shading.toml``) is
+    that scene."""
     p = Path(path)
+    if not p.exists() and p.parent == Path("."):
+        builtin = SCENES / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
+        if builtin.is_file():
+            p = builtin
     try:
         text = p.read_bytes().decode("utf-8")
     except OSError as exc:

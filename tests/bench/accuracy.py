@@ -25,6 +25,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -129,41 +130,39 @@ class Tally:
                 self.max_err, self.worst = float(err[i]), float(x[i])
 
 
-def float32_exp2(quick: bool) -> Row:
-    u = fmath.ufunc("exp2_32")
-    ranges = [(0, bits32(128.0)), (bits32(-0.0), bits32(-150.0))]
-    if quick:  # a slice of each sign
-        ranges = [(bits32(0.5), bits32(0.5) + 8 * CHUNK),
-                  (bits32(-100.0), bits32(-100.0) + 4 * CHUNK)]
+def float32_exhaustive(name: str, ranges: list[tuple[int, int]], reference: Callable[..., Any],
+                       inputs: str) -> Row:
+    """``name``'s ufunc over every float32 bit pattern in ``ranges``, against ``reference``
+    (a NumPy float64 function) of the float64 input."""
+    u = fmath.ufunc(name)
     tally = Tally()
     total = sum(hi - lo + 1 for lo, hi in ranges)
-    with np.errstate(all="ignore"), progress("exp2_32, every float32", total) as advance:
+    with np.errstate(all="ignore"), progress(f"{name}, every float32", total) as advance:
         for lo, hi in ranges:
             for x in float32_range(lo, hi):
-                ref = np.exp2(x.astype(np.float64))
+                ref = reference(x.astype(np.float64))
                 tally.add(x, u(x), ref, ulp32(ref), ref.astype(np.float32))
                 advance(x.size)
-    return Row("exp2_32", "every float32 in [-150, 128]" if not quick else "2^27 float32 (quick)",
-               "NumPy float64 exp2", tally.n, tally.max_err, tally.cr / max(tally.n, 1),
-               tally.worst, tally.note())
+    return Row(name, inputs, f"NumPy float64 {reference.__name__}", tally.n, tally.max_err,
+               tally.cr / max(tally.n, 1), tally.worst, tally.note())
+
+
+def float32_exp2(quick: bool) -> Row:
+    if quick:  # a slice of each sign
+        return float32_exhaustive("exp2_32", [(bits32(0.5), bits32(0.5) + 8 * CHUNK),
+                                              (bits32(-100.0), bits32(-100.0) + 4 * CHUNK)],
+                                  np.exp2, "2^27 float32 (quick)")
+    return float32_exhaustive("exp2_32", [(0, bits32(128.0)), (bits32(-0.0), bits32(-150.0))],
+                              np.exp2, "every float32 in [-150, 128]")
 
 
 def float32_log2(quick: bool) -> Row:
-    u = fmath.ufunc("log2_32")
-    ranges = [(1, bits32(FLT_MAX))]
     if quick:
-        ranges = [(1, 2 * CHUNK), (bits32(0.75), bits32(0.75) + 6 * CHUNK)]
-    tally = Tally()
-    total = sum(hi - lo + 1 for lo, hi in ranges)
-    with np.errstate(all="ignore"), progress("log2_32, every float32", total) as advance:
-        for lo, hi in ranges:
-            for x in float32_range(lo, hi):
-                ref = np.log2(x.astype(np.float64))
-                tally.add(x, u(x), ref, ulp32(ref), ref.astype(np.float32))
-                advance(x.size)
-    return Row("log2_32", "every positive finite float32" if not quick
-               else "2^27 float32 (quick)", "NumPy float64 log2", tally.n, tally.max_err,
-               tally.cr / max(tally.n, 1), tally.worst, tally.note())
+        return float32_exhaustive("log2_32", [(1, 2 * CHUNK),
+                                              (bits32(0.75), bits32(0.75) + 6 * CHUNK)],
+                                  np.log2, "2^27 float32 (quick)")
+    return float32_exhaustive("log2_32", [(1, bits32(FLT_MAX))], np.log2,
+                              "every positive finite float32")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import importlib
 import threading
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -87,8 +87,7 @@ def parallel(fn: Callable[[int], _T], count: int) -> list[_T]:
         pool = _POOLS.get(count)
         if pool is None:
             pool = _POOLS[count] = ThreadPoolExecutor(count, thread_name_prefix="vpasm")
-    items: Iterable[int] = range(count)
-    return list(pool.map(fn, items))
+    return list(pool.map(fn, range(count)))
 
 
 Executor = Callable[[RunInputs], dict[int, np.ndarray]]

@@ -146,12 +146,12 @@ class _Source:
             names.insert(0, f"spec_hw_{step.lower()}")
         return next((f"S.{n}" for n in names if hasattr(scalar, n)), None)
 
-    def load(self, name: str, expr: str, condition: str) -> None:
-        """Local ``name`` = ``condition`` of ``expr`` (an attribute element at vertex ``i``),
-        read through a scratch column that the block's first loop fills."""
+    def load(self, name: str, expr: str) -> None:
+        """Local ``name`` = ``expr`` (an attribute element at vertex ``i``), read through a
+        scratch column that the block's first loop fills."""
         self.loads.append(expr)
         self.begin((), (name,))
-        self.line(f"{name} = {condition.format(f's[{(len(self.loads) - 1) * BLOCK} + j]')}")
+        self.line(f"{name} = s[{(len(self.loads) - 1) * BLOCK} + j]")
 
     def store(self, target: str, value: str, reads: tuple[str, ...]) -> None:
         """Output element ``target`` (at vertex ``i``) gets ``value``: a per-vertex value (one
@@ -256,20 +256,11 @@ _RZ_STEPS = frozenset({"ADD", "SUB", "MUL"})
 _RN_STEPS = frozenset({"RCP", "RSQ", "RCC", "EXP", "LOG", "LIT"})
 
 
-def hardware_mode() -> bool:
-    """Whether spec kernels may run their adds and multiplies on the CPU's round-toward-zero
-    + FTZ + DAZ mode: x86-64, whose MXCSR the kernels set (`scalar.set_mxcsr`), and a probe
-    kernel that gives the NV2A's answers there. Elsewhere spec kernels emulate the rounding
-    (`scalar.spec_add`), with the same bits."""
-    return scalar.hardware_mode()
-
-
-# An attribute element as the scratch column holds it (conditioned in the block's first loop,
-# which runs in the default mode: under DAZ, LLVM's own rewriting of the denormal test into a
-# float compare would see a denormal as zero), then as the body takes it in.
+# An attribute element as the scratch column holds it, conditioned in the block's first loop,
+# which runs in the default mode (under DAZ, LLVM's own rewriting of the denormal test into a
+# float compare would see a denormal as zero).
 _RAW = {"spec": "S.spec_condition(np.float32({}))", "fast": "np.float32({})",
         "exact": "np.float64({})"}
-_CONDITION = {"spec": "{}", "fast": "{}", "exact": "{}"}
 #: Vertices per block of a kernel: its scratch columns (one per attribute component read and
 #: per output component computed, a few KiB each) stay in L1.
 BLOCK = 256
@@ -283,10 +274,11 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
     if not (plan.ops or plan.loads):
         return None
     attrs = tuple(sorted({attr for _, attr, _ in plan.loads}))
-    src = _Source(plan.numerics, hardware=plan.hardware and hardware_mode())
+    # spec's adds and multiplies on MXCSR where scalar.hardware_mode() allows (x86-64, probed);
+    # elsewhere the kernel emulates the rounding, with the same bits.
+    src = _Source(plan.numerics, hardware=plan.hardware and scalar.hardware_mode())
     for buf, attr, comp in plan.loads:
-        src.load(f"b{buf}", _RAW[src.policy].format(f"a{attrs.index(attr)}[i, {comp}]"),
-                 _CONDITION[src.policy])
+        src.load(f"b{buf}", _RAW[src.policy].format(f"a{attrs.index(attr)}[i, {comp}]"))
     src.ints = {f"b{b}" for b in plan.int_bufs}
     for op in plan.ops:
         mode = None
@@ -316,8 +308,7 @@ def _step(src: _Source, op: Op) -> None:
     out = ", ".join(f"b{b}" for b in op.outs)
     if op.name == "gather":  # simd._gather: reads outside 0..95 give 0 (§2.14.1.9)
         a0, offset, column = op.args
-        width = 64 if src.dtype == np.float64 else 32
-        src.line(f"{out} = S.gather{width}({src.column(column)}, {src.val(a0)}, "
+        src.line(f"{out} = S.gather({src.column(column)}, {src.val(a0)}, "
                  f"np.int32({int(offset)}))")
         return
     if op.name == "LIT" and _lit(src, op):
@@ -328,7 +319,7 @@ def _step(src: _Source, op: Op) -> None:
     src.line(f"{out} = {fn}({', '.join(src.val(a) for a in op.args)})")
 
 
-_LIT_ROUND = {"fast": "{}", "spec": "S.spec_round({})", "exact": "S.canon64({})"}
+_LIT_ROUND = {"fast": "{}", "spec": "S.spec_round({})", "exact": "S.canon({})"}
 
 
 def _lit(src: _Source, op: Op) -> bool:
@@ -364,8 +355,7 @@ def _lit(src: _Source, op: Op) -> bool:
     if result < 0:
         power_text = one  # y^0 = 1 for every y, NaN included (§2.14.1.10.17)
     else:
-        width = 32 if p == "fast" else 64  # the dtype LIT's power is multiplied out in
-        r = f"S.recip{width}({names[result]})" if k < 0 else names[result]
+        r = f"S.recip({names[result]})" if k < 0 else names[result]
         power_text = _LIT_ROUND[p].format(r)
     src.line(f"{lz} = {power_text} if {ly} > {zero} else {zero}")
     return True

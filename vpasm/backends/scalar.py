@@ -105,8 +105,6 @@ def canon(x: Any) -> Any:
     return x if x == x else like(x, np.nan)
 
 
-canon32 = canon64 = canon
-
 
 @jit
 def ftz32(x: np.float32) -> np.float32:
@@ -126,8 +124,6 @@ def gather(column: np.ndarray, a0: np.int32, offset: np.int32) -> Any:
     v = column[addr if inside else 0]
     return v if inside else like(v, 0.0)
 
-
-gather32 = gather64 = gather
 
 
 @jit
@@ -207,8 +203,6 @@ def recip(r: Any) -> Any:
     _inline()
     return like(r, 1.0) / r
 
-
-recip32 = recip64 = recip
 
 
 @jit
@@ -393,20 +387,20 @@ def spec_hw_add(a: np.float32, b: np.float32) -> np.float32:
     """ADD while the CPU rounds toward zero and flushes denormals (§2.14.1.11 in hardware);
     only the NaN is made canonical."""
     _inline()
-    return canon32(a + b)
+    return canon(a + b)
 
 
 @jit
 def spec_hw_sub(a: np.float32, b: np.float32) -> np.float32:
     _inline()
-    return canon32(a - b)  # IEEE a - b is a + (-b), zero signs included
+    return canon(a - b)  # IEEE a - b is a + (-b), zero signs included
 
 
 @jit
 def spec_hw_mul(a: np.float32, b: np.float32) -> np.float32:
     """MUL in the hardware mode; 0 * x = +0 for every x (§2.14.1.11)."""
     _inline()
-    return F0 if ((a == 0) | (b == 0)) else canon32(a * b)
+    return F0 if ((a == 0) | (b == 0)) else canon(a * b)
 
 
 # --------------------------------------------------------------------------- fast

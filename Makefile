@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed-stamp
 .PHONY: run test bench accuracy lint system-deps clean
 
 run: $(STAMP) system-deps
-	$(PY) -m vpasm.mainjob
+	$(PY) -m vpasm.cli.mainjob
 
 test: $(STAMP) system-deps
 	$(PY) -m pytest -q
@@ -21,7 +21,7 @@ bench: $(STAMP) system-deps
 	$(PY) tests/bench/interleaved.py
 	$(PY) tests/bench/interleaved.py
 
-# vpasm.fmath's accuracy: exhaustive over float32, sampled over float64 (minutes; not in CI).
+# vpasm.sim.fmath's accuracy: exhaustive over float32, sampled over float64 (minutes; not in CI).
 accuracy: $(STAMP)
 	$(PY) tests/bench/accuracy.py
 

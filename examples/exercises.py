@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 import vpasm
-from vpasm.meshes import tetra_sphere, triangle_normals
-from vpasm.render import write_png
+from vpasm.scene.meshes import tetra_sphere, triangle_normals
+from vpasm.scene.render import write_png
 
 ROOT = Path(__file__).resolve().parent.parent
 

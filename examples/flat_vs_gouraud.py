@@ -14,8 +14,8 @@ import os
 import sys
 from pathlib import Path
 
-from vpasm.render import grid, label, render_scene, write_png
-from vpasm.scene import SCENES, scene_from_dict
+from vpasm.scene.files import SCENES, scene_from_dict
+from vpasm.scene.render import grid, label, render_scene, write_png
 
 ROOT = Path(__file__).resolve().parent.parent
 DEPTHS = (2, 4)

@@ -16,9 +16,9 @@ import sys
 import tomllib
 from pathlib import Path
 
-from vpasm.lighting import validate_lighting
-from vpasm.render import grid, label, render_scene, write_png
-from vpasm.scene import SCENES, scene_from_dict
+from vpasm.scene.files import SCENES, scene_from_dict
+from vpasm.scene.lighting import validate_lighting
+from vpasm.scene.render import grid, label, render_scene, write_png
 
 ROOT = Path(__file__).resolve().parent.parent
 

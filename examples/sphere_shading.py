@@ -12,7 +12,7 @@ import os
 import sys
 from pathlib import Path
 
-from vpasm.render import render_sphere_shading
+from vpasm.scene.render import render_sphere_shading
 
 ROOT = Path(__file__).resolve().parent.parent
 

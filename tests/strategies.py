@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import strategies as st
 
-from vpasm.ir import DstReg, Instruction, Program, RegFile, SrcReg
-from vpasm.isa import (
+from vpasm.asm.ir import DstReg, Instruction, Program, RegFile, SrcReg
+from vpasm.asm.isa import (
     HPOS,
     NUM_OUTPUTS,
     NUM_PARAMS,

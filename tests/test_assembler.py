@@ -12,10 +12,10 @@ from hypothesis import strategies as st
 from strategies import programs
 
 import vpasm
-from vpasm.cli import main as cli_main
-from vpasm.ir import RegFile
-from vpasm.isa import OPCODES, Version
-from vpasm.validate import validate
+from vpasm.asm.ir import RegFile
+from vpasm.asm.isa import OPCODES, Version
+from vpasm.asm.validate import validate
+from vpasm.cli.main import main as cli_main
 
 HERE = Path(__file__).parent
 ERRORS = sorted((HERE / "errors").glob("*.vp"))

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from vpasm.cli import main
+from vpasm.cli.main import main
 
 ROOT = Path(__file__).resolve().parent.parent
 LECTURE = ROOT / "programs" / "lecture_lighting.vp"

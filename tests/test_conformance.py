@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import vpasm
-from vpasm.isa import OPCODES
+from vpasm.asm.isa import OPCODES
 
 VECTOR_DIR = Path(__file__).resolve().parent.parent / "spec" / "conformance"
 FILES = sorted(VECTOR_DIR.glob("*.json"))

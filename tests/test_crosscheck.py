@@ -13,14 +13,14 @@ from hypothesis import strategies as st
 from strategies import programs
 
 import vpasm
-from vpasm import crosscheck as cc
-from vpasm.backends import get_executor
-from vpasm.cli import main
-from vpasm.isa import Version
-from vpasm.lighting import LectureLighting
-from vpasm.meshes import tetra_sphere
-from vpasm.runtime import prepare
-from vpasm.tolerance import output_bounds
+from vpasm.asm.isa import Version
+from vpasm.cli.main import main
+from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.meshes import tetra_sphere
+from vpasm.sim.backends import get_executor
+from vpasm.sim.runtime import prepare
+from vpasm.verify import crosscheck as cc
+from vpasm.verify.tolerance import output_bounds
 
 pytestmark = pytest.mark.gl
 PROGRAMS = sorted(p for p in (Path(__file__).resolve().parent.parent / "programs").glob("*.vp")

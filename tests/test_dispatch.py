@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from vpasm.lighting import LectureLighting
+from vpasm.scene.lighting import LectureLighting
 
 ROOT = Path(__file__).resolve().parent.parent
 PROGRAMS = ROOT / "programs"
@@ -60,8 +60,8 @@ except ImportError:
     from numpy.core import _multiarray_umath as mu
 import numba
 import vpasm
-from vpasm.backends import simd
-from vpasm.backends.fused import KernelWarning
+from vpasm.sim.backends import simd
+from vpasm.sim.backends.fused import KernelWarning
 
 
 def tier():

@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from strategies import SPECIAL_FLOATS, floats32, programs
 
 import vpasm
-from vpasm.errors import InputError
-from vpasm.isa import OUTPUT_NAMES, Version
+from vpasm.asm.errors import InputError
+from vpasm.asm.isa import OUTPUT_NAMES, Version
 
 PROGRAMS = Path(__file__).resolve().parent.parent / "programs"
 LECTURE = (PROGRAMS / "lecture_lighting.vp").read_text()

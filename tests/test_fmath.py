@@ -1,4 +1,4 @@
-"""vpasm.fmath: special values, exact cases, ufunc == njit bits, accuracy, and no library
+"""vpasm.sim.fmath: special values, exact cases, ufunc == njit bits, accuracy, and no library
 transcendental in its source."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numba
 import numpy as np
 import pytest
 
-from vpasm import fmath
+from vpasm.sim import fmath
 
 SOURCE = Path(fmath.__file__)
 INF, NAN = math.inf, math.nan
@@ -299,7 +299,7 @@ def test_bit_casts() -> None:
 
 def test_first_use_inside_a_compilation() -> None:
     """A kernel that is the first to reach the bit casts (built while numba is typing it)."""
-    code = ("import numba, numpy as np\nfrom vpasm import fmath\n"
+    code = ("import numba, numpy as np\nfrom vpasm.sim import fmath\n"
             "@numba.njit\ndef k(x):\n"
             "    return fmath.f32_bits(np.float32(x)) + fmath.log2_64(x)\n"
             "print(k(2.0))\n")

@@ -1,4 +1,4 @@
-"""The SIMD executor's fused tier (vpasm.backends.fused): the same bits as the reference and
+"""The SIMD executor's fused tier (vpasm.sim.backends.fused): the same bits as the reference and
 the NumPy plan under every policy, every plan lowered whole, its threads, its tiering
 (jit="auto"), its caller-given output buffers and its disk cache."""
 
@@ -19,12 +19,12 @@ from test_conformance import RUN, attribute, floats, policies_of, source
 from test_executors import assert_same_bits, random_inputs
 
 import vpasm
-from vpasm.backends import fused, simd
-from vpasm.errors import InputError
-from vpasm.isa import Version
-from vpasm.lighting import LectureLighting
-from vpasm.meshes import tetra_sphere
-from vpasm.runtime import prepare
+from vpasm.asm.errors import InputError
+from vpasm.asm.isa import Version
+from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.meshes import tetra_sphere
+from vpasm.sim.backends import fused, simd
+from vpasm.sim.runtime import prepare
 
 ROOT = Path(__file__).resolve().parent.parent
 PROGRAMS = ROOT / "programs"
@@ -230,8 +230,8 @@ _CACHE_PROBE = """
 import json, sys
 import numpy as np
 import vpasm
-from vpasm.backends import fused, simd
-from vpasm.runtime import prepare
+from vpasm.sim.backends import fused, simd
+from vpasm.sim.runtime import prepare
 src = open(sys.argv[1]).read()
 attrs = {"OPOS": np.linspace(-1, 1, 3000, dtype=np.float32).reshape(1000, 3),
          "NRML": np.ones((1000, 3), np.float32)}

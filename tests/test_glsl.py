@@ -1,4 +1,4 @@
-"""Tests of the ``gl`` backend (vpasm/backends/glsl.py): the opcode table, the GLSL it writes,
+"""Tests of the ``gl`` backend (vpasm/sim/backends/glsl.py): the opcode table, the GLSL it writes,
 and running it on Mesa llvmpipe through transform feedback, special values included.
 
 GL tests carry ``@pytest.mark.gl``: without an OpenGL context they skip with the reason, except
@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 import vpasm
-from vpasm.analysis import usage as usage_of
-from vpasm.backends import RunInputs
-from vpasm.backends import glsl as gl
-from vpasm.errors import InputError, VPError
-from vpasm.isa import OPCODES, OUTPUT_INDEX, OpClass
+from vpasm.asm.analysis import usage as usage_of
+from vpasm.asm.errors import InputError, VPError
+from vpasm.asm.isa import OPCODES, OUTPUT_INDEX, OpClass
+from vpasm.sim.backends import RunInputs
+from vpasm.sim.backends import glsl as gl
 
 PROGRAMS = Path(__file__).resolve().parent.parent / "programs"
 HPOS, COL0, FOGC = OUTPUT_INDEX["HPOS"], OUTPUT_INDEX["COL0"], OUTPUT_INDEX["FOGC"]
@@ -601,7 +601,7 @@ def test_dot_products_sum_left_to_right(precise: bool) -> None:
 def test_agrees_with_the_simd_executor_under_fast(name: str) -> None:
     # Under 'fast' both are IEEE float32 with round to nearest and the same operation order:
     # only the transcendental approximations (EXP/LOG z, LIT's power) may differ.
-    from vpasm.runtime import run as run_vp
+    from vpasm.sim.runtime import run as run_vp
 
     prog = load(name)
     attrs, consts = _random_inputs(prog, 3000, seed=3)

@@ -1,4 +1,4 @@
-"""Tests of the lighting validation (vpasm/lighting.py): the fixed-function equation against
+"""Tests of the lighting validation (vpasm/scene/lighting.py): the fixed-function equation against
 hand-computed values, its tolerance (derived, not a blanket epsilon), the lecture program and
 the built-in gl_light program passing, deliberately broken programs failing with their worst
 vertex named, and ``vpasm validate-lighting``."""
@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from vpasm.lighting import (
+from vpasm.scene.files import SCENES, load_scene, scene_from_dict
+from vpasm.scene.lighting import (
     Camera,
     LectureLighting,
     Light,
@@ -25,8 +26,7 @@ from vpasm.lighting import (
     lecture_validation_summary,
     validate_lighting,
 )
-from vpasm.meshes import tetra_sphere
-from vpasm.scene import SCENES, load_scene, scene_from_dict
+from vpasm.scene.meshes import tetra_sphere
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 BROKEN = sorted(FIXTURES.glob("broken_*.toml"))
@@ -171,7 +171,7 @@ def test_the_other_example_scenes_pass(name: str) -> None:
 
 
 def test_two_sided_lighting_validates_bfc0(tmp_path: Path) -> None:
-    from vpasm.lighting import GL_LIGHT_PROGRAM
+    from vpasm.scene.lighting import GL_LIGHT_PROGRAM
 
     scene = load_scene(SCENES / "spotlight.toml")
     report = validate_lighting(scene)
@@ -229,7 +229,7 @@ def test_lecture_validation_summary_for_the_main_job() -> None:
 
 
 def test_cli_exit_status_and_report(capsys: pytest.CaptureFixture[str]) -> None:
-    from vpasm.cli import main
+    from vpasm.cli.main import main
 
     assert main(["validate-lighting", str(SCENES / "lecture.toml")]) == 0
     assert "PASS" in capsys.readouterr().out
@@ -245,7 +245,7 @@ def test_cli_exit_status_and_report(capsys: pytest.CaptureFixture[str]) -> None:
 def test_cli_error_image(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from PIL import Image
 
-    from vpasm.cli import main
+    from vpasm.cli.main import main
 
     out = tmp_path / "err.png"
     broken = FIXTURES / "broken_swapped_products.toml"

@@ -1,4 +1,4 @@
-"""Tests for vpasm.meshes: the subdivided-tetrahedron sphere and the small indexed meshes."""
+"""Tests for vpasm.scene.meshes: the subdivided-tetrahedron sphere and the small indexed meshes."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from vpasm import meshes
-from vpasm.meshes import Mesh
+from vpasm.scene import meshes
+from vpasm.scene.meshes import Mesh
 
 
 def weld(mesh: Mesh) -> np.ndarray:

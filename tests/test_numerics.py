@@ -1,4 +1,4 @@
-"""Tests of the numerics policies (vpasm.numerics) against §2.14.1.10/§2.14.1.11, an independent
+"""Tests of the numerics policies (vpasm.sim.numerics) against §2.14.1.10/§2.14.1.11, an independent
 exact oracle (fractions.Fraction) and the NV2A hardware facts the design notes record."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vpasm import numerics as nm
-from vpasm.numerics import CANONICAL_NAN_BITS, EXACT, FAST, FLT_MAX, FLT_MIN, SPEC
+from vpasm.sim import numerics as nm
+from vpasm.sim.numerics import CANONICAL_NAN_BITS, EXACT, FAST, FLT_MAX, FLT_MIN, SPEC
 
 # spec and exact silence NumPy's floating point warnings themselves; fast leaves that to the
 # caller (numerics.quiet), so any warning here is a defect.

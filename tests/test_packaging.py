@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from vpasm import _io
-from vpasm.scene import SCENES, SceneError, load_scene
+from vpasm.scene.files import SCENES, SceneError, load_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 

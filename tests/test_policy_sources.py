@@ -1,7 +1,7 @@
 """No policy's bits come from a library transcendental: every module a run's arithmetic passes
 through is scanned for calls of NumPy's, math's (or anyone's) exp/log/pow family and for
 ``**``. Their bits depend on the CPU (NumPy dispatches SVML loops on AVX-512); vpasm's own
-functions (`vpasm.fmath`) are fixed sequences of IEEE operations instead."""
+functions (`vpasm.sim.fmath`) are fixed sequences of IEEE operations instead."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ import pytest
 VPASM = Path(__file__).resolve().parent.parent / "vpasm"
 #: Every module on a policy's path: the policies, the float math, the executors (reference,
 #: NumPy plan, compiled tier), the front end of a run.
-POLICY_PATH = ["numerics.py", "fmath.py", "fpenv.py", "runtime.py", "backends/__init__.py",
-               "backends/reference.py", "backends/simd.py", "backends/fused.py",
-               "backends/scalar.py"]
+POLICY_PATH = ["sim/numerics.py", "sim/fmath.py", "sim/fpenv.py", "sim/runtime.py",
+               "sim/backends/__init__.py", "sim/backends/reference.py", "sim/backends/simd.py",
+               "sim/backends/fused.py", "sim/backends/scalar.py"]
 TRANSCENDENTAL = {"exp", "exp2", "expm1", "exp10", "log", "log2", "log10", "log1p", "power",
                   "float_power", "pow", "logaddexp", "logaddexp2", "sinh", "cosh", "tanh",
                   "sin", "cos", "tan", "arctan2", "cbrt", "fma"}

@@ -5,8 +5,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from vpasm.cli import build_parser
-from vpasm.scene import loads_scene
+from vpasm.cli.main import build_parser
+from vpasm.scene.files import loads_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()

@@ -1,4 +1,4 @@
-"""Tests of pictures (vpasm/render.py): the vertex stage on simd against the vertex stage on
+"""Tests of pictures (vpasm/scene/render.py): the vertex stage on simd against the vertex stage on
 the ``gl`` backend (nearly identical images), and structural facts that hold whatever the
 pixels: flat shading gives each triangle its provoking vertex's colour, a sphere's silhouette
 covers the fraction of the frame the camera predicts, back faces take o[BFC0] with two-sided
@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from vpasm.render import DrawItem, compare_backends, rasterize, render_scene
-from vpasm.scene import SCENES, Scene, load_scene, scene_from_dict
+from vpasm.scene.files import SCENES, Scene, load_scene, scene_from_dict
+from vpasm.scene.render import DrawItem, compare_backends, rasterize, render_scene
 
 pytestmark = pytest.mark.gl
 
@@ -109,7 +109,7 @@ def test_flat_shading_gives_each_triangle_its_provoking_vertex_colour(provoking:
     size = (200, 160)
     rng = np.random.default_rng(7)
     # A coarse grid facing the camera: 32 triangles, none overlapping, random corner colours.
-    from vpasm.meshes import grid
+    from vpasm.scene.meshes import grid
 
     mesh = grid(4, 4, size=2.0)
     hpos = np.c_[mesh.positions[:, :2] * 0.9, np.zeros(mesh.vertex_count),
@@ -143,7 +143,7 @@ def test_flat_shading_of_a_scene_with_the_first_vertex_convention_is_constant_sh
     flat = render_scene(scene).image
     obj = scene.objects[0]
     first = obj.mesh.normals[obj.mesh.indices[:, 0]]
-    from vpasm.meshes import Mesh
+    from vpasm.scene.meshes import Mesh
 
     constant = Mesh(obj.mesh.positions, np.repeat(first, 3, axis=0), None, "constant")
     smooth = dataclasses.replace(scene, objects=(dataclasses.replace(obj, mesh=constant,
@@ -292,7 +292,7 @@ def test_multisampling_smooths_edges_only() -> None:
 
 def test_cli_render_writes_the_picture_atomically(tmp_path: Path,
                                                   capsys: pytest.CaptureFixture[str]) -> None:
-    from vpasm.cli import main
+    from vpasm.cli.main import main
 
     out = tmp_path / "sphere.png"
     assert main(["render", str(SCENES / "lecture.toml"), "-o", str(out), "--size", "96x64",

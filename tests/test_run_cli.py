@@ -10,7 +10,7 @@ import pytest
 
 import vpasm
 from vpasm import check_finite, trace
-from vpasm.cli import main
+from vpasm.cli.main import main
 
 ROOT = Path(__file__).resolve().parent.parent
 LECTURE = ROOT / "programs" / "lecture_lighting.vp"

@@ -12,11 +12,11 @@ import pytest
 from test_executors import assert_same_bits
 
 import vpasm
-from vpasm.backends import fused, scalar, simd
-from vpasm.errors import InputError
-from vpasm.lighting import LectureLighting
-from vpasm.meshes import tetra_sphere
-from vpasm.runtime import prepare
+from vpasm.asm.errors import InputError
+from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.meshes import tetra_sphere
+from vpasm.sim.backends import fused, scalar, simd
+from vpasm.sim.runtime import prepare
 
 ROOT = Path(__file__).resolve().parent.parent
 LECTURE = (ROOT / "programs" / "lecture_lighting.vp").read_text()
@@ -94,7 +94,7 @@ _SMALL_STACK = """
 import threading
 import numpy as np
 import vpasm
-from vpasm.lighting import LectureLighting
+from vpasm.scene.lighting import LectureLighting
 src = open("programs/lecture_lighting.vp").read()
 pos = np.zeros((4_000_000, 3), np.float32)
 pos[:, 2] = 1

@@ -1,7 +1,7 @@
-"""Tests of scene files (vpasm/scene.py) and the c[] layouts (vpasm/lighting.py): what a scene
-turns into (tracked matrices with TrackMatrixNV semantics, layout registers, attributes,
-outputs), mesh files read through trimesh, and one clear message naming the key for every
-mistake."""
+"""Tests of scene files (vpasm/scene/files.py) and the c[] layouts (vpasm/scene/lighting.py):
+what a scene turns into (tracked matrices with TrackMatrixNV semantics, layout registers,
+attributes, outputs), mesh files read through trimesh, and one clear message naming the key for
+every mistake."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 import vpasm
-from vpasm.errors import VPError
-from vpasm.lighting import LAYOUTS, Camera, LectureLighting
-from vpasm.scene import SCENES, SceneError, load_scene, loads_scene, scene_from_dict
+from vpasm.asm.errors import VPError
+from vpasm.scene.files import SCENES, SceneError, load_scene, loads_scene, scene_from_dict
+from vpasm.scene.lighting import LAYOUTS, Camera, LectureLighting
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -91,7 +91,7 @@ def test_tracked_matrices_follow_trackmatrixnv_per_object() -> None:
                            {"rotate": [30.0, 0.0, 1.0, 0.0], "scale": [1.0, 2.0, 0.5]}]})
     view = vpasm.look_at((1.0, 2.0, 4.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.2))
     proj = vpasm.perspective(50.0, 1.0, 0.5, 20.0)
-    from vpasm.transforms import rotate, scale, translate
+    from vpasm.scene.transforms import rotate, scale, translate
 
     models = [translate(1.0, 0.0, 0.0), rotate(30.0, (0.0, 1.0, 0.0)) @ scale(1.0, 2.0, 0.5)]
     for obj, model in zip(s.objects, models, strict=True):
@@ -343,7 +343,7 @@ def test_fixture_scenes_load() -> None:
 
 def test_cli_reports_a_scene_mistake_in_one_line(tmp_path: Path,
                                                  capsys: pytest.CaptureFixture[str]) -> None:
-    from vpasm.cli import main
+    from vpasm.cli.main import main
 
     text = (SCENES / "lecture.toml").read_text().replace("direction = [1.0, 1.0, 1.0]",
                                                          "direction = [1.0, 1.0]")
@@ -364,10 +364,10 @@ def test_cli_reports_a_scene_mistake_in_one_line(tmp_path: Path,
 
 def test_commands_plug_into_the_vpasm_cli(capsys: pytest.CaptureFixture[str]) -> None:
     """The scene commands are sub-commands of vpasm's own command line."""
-    from vpasm import cli
+    from vpasm.cli import main as cli_main
 
-    assert cli.main(["layouts", "lecture"]) == 0
+    assert cli_main(["layouts", "lecture"]) == 0
     assert "c[33].xyz" in capsys.readouterr().out
-    assert cli.main(["validate-lighting", str(SCENES / "lecture.toml")]) == 0
+    assert cli_main(["validate-lighting", str(SCENES / "lecture.toml")]) == 0
     assert "PASS" in capsys.readouterr().out
-    assert cli.main(["validate-lighting", str(FIXTURES / "broken_no_normal_transform.toml")]) == 1
+    assert cli_main(["validate-lighting", str(FIXTURES / "broken_no_normal_transform.toml")]) == 1

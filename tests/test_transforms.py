@@ -1,4 +1,4 @@
-"""Tests for vpasm.transforms: GL-convention matrices and TrackMatrixNV register layout."""
+"""Tests for vpasm.scene.transforms: GL-convention matrices and TrackMatrixNV register layout."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vpasm import transforms as tf
+from vpasm.scene import transforms as tf
 
 HAND = np.array(
     [

@@ -7,61 +7,17 @@ Public API: ``parse``, ``check``, ``format`` (assembler); ``run``, ``run_state_p
 
 from __future__ import annotations
 
-from .errors import Diagnostic, InputError, ProgramError, VPError
-from .ir import DstReg, Instruction, Program, RegFile, Span, SrcReg
-from .isa import OPCODES, Version
-from .parser import parse_raw
-from .printer import format_program
-from .validate import validate
+from .asm import check, format, parse  # noqa: A004 - vpasm.format is the public name
+from .asm.errors import Diagnostic, InputError, ProgramError, VPError
+from .asm.ir import DstReg, Instruction, Program, RegFile, Span, SrcReg
+from .asm.isa import OPCODES, Version
+from .scene.transforms import look_at, ortho, perspective, track_matrix
+from .sim.runtime import run, run_state_program
+from .sim.tracing import check_finite, trace
 
 __all__ = [
-    "OPCODES",
-    "Diagnostic",
-    "DstReg",
-    "InputError",
-    "Instruction",
-    "Program",
-    "ProgramError",
-    "RegFile",
-    "Span",
-    "SrcReg",
-    "VPError",
-    "Version",
-    "check",
-    "format",
-    "parse",
+    "OPCODES", "Diagnostic", "DstReg", "InputError", "Instruction", "Program", "ProgramError",
+    "RegFile", "Span", "SrcReg", "VPError", "Version", "check", "check_finite", "format",
+    "look_at", "ortho", "parse", "perspective", "run", "run_state_program", "trace",
+    "track_matrix",
 ]
-
-
-def check(source: str | bytes, filename: str = "<program>") -> list[Diagnostic]:
-    """Every diagnostic for ``source``, first error first; empty when the program is valid."""
-    program, diagnostics = parse_raw(source, filename)
-    if program is not None:
-        diagnostics = diagnostics + validate(program)
-    return sorted(diagnostics, key=lambda d: (d.offset, d.line, d.column))
-
-
-def parse(source: str | bytes, filename: str = "<program>") -> Program:
-    """Parse and validate; raise ``ProgramError`` (carrying ``.diagnostics``) if invalid."""
-    program, diagnostics = parse_raw(source, filename)
-    if program is not None:
-        diagnostics = diagnostics + validate(program)
-    if diagnostics or program is None:
-        text = source.decode("latin-1") if isinstance(source, bytes) else source
-        raise ProgramError(diagnostics, text, filename)
-    return program
-
-
-def format(program: Program | str, comments: bool = True) -> str:  # noqa: A001 - public name
-    """Canonical text of a program (a ``Program`` or source text)."""
-    if isinstance(program, str):
-        program = parse(program)
-    return format_program(program, comments)
-
-
-from .runtime import run, run_state_program  # noqa: E402 - after the assembler API
-from .tracing import check_finite, trace  # noqa: E402
-from .transforms import look_at, ortho, perspective, track_matrix  # noqa: E402
-
-__all__ += ["check_finite", "look_at", "ortho", "perspective", "run", "run_state_program",
-            "trace", "track_matrix"]

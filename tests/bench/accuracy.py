@@ -1,4 +1,4 @@
-"""Measures the accuracy of `vpasm.fmath` (``make accuracy``; ``--quick`` for a short run).
+"""Measures the accuracy of `vpasm.sim.fmath` (``make accuracy``; ``--quick`` for a short run).
 
 Not a test module (pytest collects only ``test_*.py``): a measurement that takes minutes.
 
@@ -13,7 +13,7 @@ Not a test module (pytest collects only ``test_*.py``): a measurement that takes
 * Throughput of the ufuncs against NumPy's.
 
 The reference functions (NumPy's, long double's, mpmath's) are used here only as yardsticks;
-`vpasm.fmath` never calls them.
+`vpasm.sim.fmath` never calls them.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from vpasm import fmath
+from vpasm.sim import fmath
 
 try:
     from rich.console import Console
@@ -430,7 +430,7 @@ def main(argv: list[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     rng = np.random.default_rng(20240601)
-    print(f"vpasm.fmath accuracy ({'quick' if args.quick else 'full'} run); float32 "
+    print(f"vpasm.sim.fmath accuracy ({'quick' if args.quick else 'full'} run); float32 "
           "reference: NumPy's float64 exp2/log2 of the float64 input (within ~1 float64 ulp, "
           f"so float32 errors are known to ~2^-28 ulp); float64 reference: {ref.name}.",
           flush=True)
@@ -453,7 +453,7 @@ def main(argv: list[str] | None = None) -> int:
           "equal to the reference rounded to that format (the reference's own error makes this "
           "uncertain within ~2^-10 ulp of a midpoint).")
     if not args.no_bench:
-        print("\n| ufunc, 1e6 elements | vpasm.fmath (M elements/s) | NumPy (M elements/s) |")
+        print("\n| ufunc, 1e6 elements | vpasm.sim.fmath (M elements/s) | NumPy (M elements/s) |")
         print("| --- | ---: | ---: |")
         for label, ours, numpy_rate in throughput():
             print(f"| {label} | {ours / 1e6:.0f} | {numpy_rate / 1e6:.0f} |")

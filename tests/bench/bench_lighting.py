@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 import vpasm
-from vpasm.backends import RunInputs, fused, get_executor, simd
-from vpasm.lighting import LectureLighting
-from vpasm.meshes import tetra_sphere
-from vpasm.runtime import prepare
+from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.meshes import tetra_sphere
+from vpasm.sim.backends import RunInputs, fused, get_executor, simd
+from vpasm.sim.runtime import prepare
 
 PROGRAM = Path(__file__).resolve().parents[2] / "programs" / "lecture_lighting.vp"
 LECTURE = PROGRAM.read_text()
@@ -118,8 +118,8 @@ POWER_CASES = [(tier, p, power, t) for tier in ("fused", "numpy") for p in ("fas
 def test_lighting_power_32(benchmark, tier: str, numerics: str, power: float,  # type: ignore[no-untyped-def]
                            threads: int) -> None:
     """The lecture program at 1e6 vertices with specular power 32 and, beside it, its own
-    power 5. An integer power up to vpasm.numerics.INT_POWER_MAX (16) is multiplied out; 32 is
-    not, so LIT's power takes vpasm's own exp2/log2 (vpasm.fmath) -- inside the kernel on the
+    power 5. An integer power up to vpasm.sim.numerics.INT_POWER_MAX (16) is multiplied out; 32 is
+    not, so LIT's power takes vpasm's own exp2/log2 (vpasm.sim.fmath) -- inside the kernel on the
     fused tier, as NumPy steps on the NumPy tier."""
     n = 1_000_000
     run = inputs(n, numerics, power=power, threads=threads, jit=JIT[tier])
@@ -159,9 +159,9 @@ _RSS = """
 import sys
 import numpy as np
 import vpasm
-from vpasm.backends import fused, get_executor, simd
-from vpasm.lighting import LectureLighting
-from vpasm.runtime import prepare
+from vpasm.sim.backends import fused, get_executor, simd
+from vpasm.scene.lighting import LectureLighting
+from vpasm.sim.runtime import prepare
 
 def status(key):
     for line in open("/proc/self/status"):
@@ -232,9 +232,9 @@ import numba
 t1 = time.perf_counter()
 import numpy as np
 import vpasm
-from vpasm.backends import simd
-from vpasm.lighting import LectureLighting
-from vpasm.runtime import prepare
+from vpasm.sim.backends import simd
+from vpasm.scene.lighting import LectureLighting
+from vpasm.sim.runtime import prepare
 pos = np.ones((1000, 3), np.float32)
 run = prepare(vpasm.parse(open({program!r}).read()), {{"OPOS": pos, "NRML": pos}},
               LectureLighting().constants(), None, {numerics!r}, options={{"jit": "always"}})

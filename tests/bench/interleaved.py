@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 
 import vpasm
-from vpasm.backends import get_executor, simd
-from vpasm.lighting import LectureLighting
-from vpasm.meshes import tetra_sphere
-from vpasm.runtime import prepare
+from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.meshes import tetra_sphere
+from vpasm.sim.backends import get_executor, simd
+from vpasm.sim.runtime import prepare
 
 LECTURE = (Path(__file__).resolve().parents[2] / "programs" / "lecture_lighting.vp").read_text()
 

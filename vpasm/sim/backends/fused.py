@@ -10,9 +10,9 @@ the inputs and the outputs.
 
 The plan is the one the NumPy tier runs: the same liveness, CSE and constant folding, the same
 operations in the same order. Each step becomes a call of its scalar twin in `scalar`
-(``spec_add``, ``exact_lit``, ...), which does for one vertex what `vpasm.numerics` does for an
+(``spec_add``, ``exact_lit``, ...), which does for one vertex what `vpasm.sim.numerics` does for an
 array, in the CPU's default mode, with no contraction into fused multiply-adds and no
-reassociation (numba leaves fast-math off), and with vpasm's own exp2/log2 (`vpasm.fmath`);
+reassociation (numba leaves fast-math off), and with vpasm's own exp2/log2 (`vpasm.sim.fmath`);
 so the tiers agree to the bit under every policy, and tests hold them (and `reference`) to it.
 ``spec``'s round-toward-zero is emulated exactly there (no rounding mode is switched), so a
 ``spec`` kernel gives the same bits on any CPU.
@@ -387,8 +387,8 @@ def cache_dir() -> Path | None:
     return folder if os.access(folder, os.W_OK) else None
 
 
-_PREAMBLE = '"""A vpasm kernel, generated from a compiled plan (vpasm.backends.fused)."""\n' \
-            "import numpy as np\n\nfrom vpasm.backends import scalar as S\n\n\n"
+_PREAMBLE = '"""A vpasm kernel, generated from a compiled plan (vpasm.sim.backends.fused)."""\n' \
+            "import numpy as np\n\nfrom vpasm.sim.backends import scalar as S\n\n\n"
 
 
 def _module(lowered: Lowered) -> tuple[Callable[..., None], bool]:

@@ -26,11 +26,11 @@ from typing import TYPE_CHECKING, Any, Final
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError, VPError
+from ..asm.errors import InputError, VPError
 
 if TYPE_CHECKING:
+    from .files import Scene
     from .lighting import LightingReport
-    from .scene import Scene
 
 __all__ = [
     "Comparison",
@@ -89,7 +89,7 @@ class DrawItem:
 def _gl() -> tuple[Any, threading.RLock]:
     """The GL backend's headless context and its lock: one context per process, so that the
     vertex stage on ``gl`` and the rasterizer never fight over which context is current."""
-    from .backends.glsl import shared_context
+    from ..sim.backends.glsl import shared_context
 
     return shared_context()
 
@@ -330,7 +330,7 @@ def write_png(path: str | Path, image: Image) -> Path:
     """Write ``image`` as a PNG at ``path`` atomically (a temporary file, then a rename)."""
     from PIL import Image as PILImage
 
-    from ._io import write_atomic
+    from .._io import write_atomic
 
     p = Path(path)
     if p.suffix.lower() != ".png":
@@ -381,7 +381,7 @@ def render_sphere_shading(path: str | Path, size: tuple[int, int] | None = None,
     """The SphereShading.c picture (constant | wire frame | interpolative, lit by the lecture
     program; examples/scenes/sphere_shading.toml) written to ``path`` as PNG; returns a line
     saying what was written."""
-    from .scene import SCENES, load_scene
+    from .files import SCENES, load_scene
 
     scene = load_scene(SCENES / "sphere_shading.toml")
     result = render_scene(scene, backend=backend, size=size)

@@ -9,12 +9,12 @@ from typing import Any
 
 import numpy as np
 
+from ..asm.analysis import usage
+from ..asm.errors import InputError
+from ..asm.ir import Program, RegFile
+from ..asm.isa import ATTRIB_NAMES, NUM_ATTRIBS, NUM_PARAMS, OUTPUT_INDEX, OUTPUT_NAMES
 from . import numerics as nm
-from .analysis import usage
 from .backends import BACKEND_NAMES, RunInputs, check_options, get_executor
-from .errors import InputError
-from .ir import Program, RegFile
-from .isa import ATTRIB_NAMES, NUM_ATTRIBS, NUM_PARAMS, OUTPUT_INDEX, OUTPUT_NAMES
 
 ProgramLike = Program | str | bytes
 DEFAULT_ATTRIBUTE = (0.0, 0.0, 0.0, 1.0)
@@ -23,7 +23,7 @@ DEFAULT_ATTRIBUTE = (0.0, 0.0, 0.0, 1.0)
 def as_program(program: ProgramLike) -> Program:
     if isinstance(program, Program):
         return program
-    from . import parse
+    from ..asm import parse
 
     return parse(program)
 

@@ -12,7 +12,7 @@ loops). Every arithmetic step goes through the same numerics policy as the refer
 in the same order, so the two agree to the bit.
 
 A hot plan (or every plan, with ``jit="always"``), under any policy, instead runs on the
-compiled tier (`vpasm.backends.fused`): the same plan lowered to one compiled loop over the
+compiled tier (`vpasm.sim.backends.fused`): the same plan lowered to one compiled loop over the
 vertices, with the same bits and three to six times the speed, since the values stay in
 registers, LLVM vectorises the loop and each thread runs its share of the vertices without the
 GIL.
@@ -30,12 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from ...asm.analysis import live_masks, needed_slots
+from ...asm.errors import InputError
+from ...asm.ir import Program, RegFile, SrcReg
+from ...asm.isa import NUM_PARAMS
 from .. import fpenv
 from .. import numerics as nm
-from ..analysis import live_masks, needed_slots
-from ..errors import InputError
-from ..ir import Program, RegFile, SrcReg
-from ..isa import NUM_PARAMS
 from . import RunInputs, canonical_nans, default_component, parallel
 from .plan import Buf, Const, Op, Plan, Value
 
@@ -476,12 +476,12 @@ def default_threads() -> int:
 
 
 def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
-    """Run ``inputs.program`` over every vertex; see vpasm.backends.RunInputs. Options:
+    """Run ``inputs.program`` over every vertex; see vpasm.sim.backends.RunInputs. Options:
     ``threads`` (default: every CPU this process may use, `default_threads`), ``chunk``
     (vertices per chunk of the NumPy plan; default by thread count, DEFAULT_CHUNK),
     ``hardware_rounding`` (the NumPy plan's spec adds and multiplies on the CPU's
     round-toward-zero mode where available; default on), ``jit`` (the fused tier,
-    `vpasm.backends.fused`: ``"auto"``, the default, once the program is hot
+    `vpasm.sim.backends.fused`: ``"auto"``, the default, once the program is hot
     (HOT_VERTICES); ``"always"`` or True; ``"never"`` or False) and ``out`` ({output index:
     (n, 4) array of the policy dtype} to write into instead of new arrays). Every tier gives
     the same bits."""

@@ -42,7 +42,7 @@ Public names (all compiled by numba, with ``cache=True``):
     Bit casts (numba intrinsics), for compiled code only.
 ``always_inline()``
     Called first in a compiled function, marks it for LLVM's always-inliner (a loop that
-    keeps a call does not vectorise); `vpasm.backends.scalar` uses it too.
+    keeps a call does not vectorise); `vpasm.sim.backends.scalar` uses it too.
 ``ufunc(name) -> numpy.ufunc``
     The NumPy ufunc (``numba.vectorize``) of one of the six functions above, compiled from the
     same Python source with the same signature; also reachable as ``<name>_ufunc``.

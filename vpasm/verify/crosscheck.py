@@ -1,6 +1,6 @@
 """Cross-check: the same program and inputs on the SIMD executor and on GL (Mesa llvmpipe,
 an implementation nobody here wrote), compared output by output within the bounds that
-vpasm.tolerance derives from the spec's precision clauses."""
+vpasm.verify.tolerance derives from the spec's precision clauses."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from .backends import RunInputs, get_executor
-from .ir import DstReg, Instruction, Program, RegFile, SrcReg
-from .isa import OUTPUT_INDEX, OUTPUT_NAMES
-from .printer import format_instruction
-from .runtime import ProgramLike, as_program, prepare
+from ..asm.ir import DstReg, Instruction, Program, RegFile, SrcReg
+from ..asm.isa import OUTPUT_INDEX, OUTPUT_NAMES
+from ..asm.printer import format_instruction
+from ..sim.backends import RunInputs, get_executor
+from ..sim.runtime import ProgramLike, as_program, prepare
 from .tolerance import output_bounds
 
 SPECIALS = np.array([0.0, -0.0, 1.0, -1.0, 2.0**-130, -(2.0**-130), 3.4028235e38, -3.4028235e38,

@@ -33,11 +33,11 @@ from typing import TYPE_CHECKING, Final
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError
+from ..asm.errors import InputError
 from .transforms import look_at, ortho, perspective, track_matrix, transformed
 
 if TYPE_CHECKING:
-    from .scene import Scene
+    from .files import Scene
 
 Vec3 = tuple[float, float, float]
 Vec4 = tuple[float, float, float, float]
@@ -860,6 +860,6 @@ def validate_lighting(scene: Scene, backend: str = "simd", numerics: str = "spec
 def lecture_validation_summary(backend: str = "simd", numerics: str = "spec") -> str:
     """The lighting-validation summary of programs/lecture_lighting.vp under the lecture
     scene (examples/scenes/lecture.toml), for the main job."""
-    from .scene import SCENES, load_scene
+    from .files import SCENES, load_scene
 
     return validate_lighting(load_scene(SCENES / "lecture.toml"), backend, numerics).summary()

@@ -1,4 +1,4 @@
-"""The ``vpasm`` command line: check, fmt, info (and run, trace, crosscheck as they land)."""
+"""The assembler's commands: check, fmt, info."""
 
 from __future__ import annotations
 
@@ -7,35 +7,17 @@ import difflib
 import json
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
 from rich.console import Console
 from rich.table import Table
 
-from . import analysis, check, parse
-from ._io import write_atomic
-from .errors import ProgramError, VPError
-from .printer import format_program
-
-EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
-
-
-class UsageError(VPError):
-    """A problem with the command line itself (exit status 2)."""
-
-
-def _read(path: str) -> str:
-    try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    # Programs are ASCII (§2.14.1.7), but comments may hold anything: read UTF-8 where the file
-    # is UTF-8 (columns then count characters), else latin-1 (one character per byte).
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        return data.decode("latin-1")
-
+from .. import check, parse
+from .._io import write_atomic
+from ..asm import analysis
+from ..asm.errors import ProgramError
+from ..asm.isa import OUTPUT_INDEX
+from ..asm.printer import format_program
+from .common import EXIT_FAIL, EXIT_OK, UsageError, read_source
 
 # ------------------------------------------------------------------------------ commands
 
@@ -43,7 +25,7 @@ def cmd_check(args: argparse.Namespace, out: Console) -> int:
     reports = []
     status = EXIT_OK
     for path in args.files:
-        source = _read(path)
+        source = read_source(path)
         diagnostics = check(source, path)
         if diagnostics:
             status = EXIT_FAIL
@@ -61,7 +43,7 @@ def cmd_check(args: argparse.Namespace, out: Console) -> int:
 
 
 def cmd_fmt(args: argparse.Namespace, out: Console) -> int:
-    source = _read(args.file)
+    source = read_source(args.file)
     try:
         program = parse(source, args.file)
     except ProgramError as exc:
@@ -84,7 +66,7 @@ def cmd_fmt(args: argparse.Namespace, out: Console) -> int:
 
 
 def cmd_info(args: argparse.Namespace, out: Console) -> int:
-    source = _read(args.file)
+    source = read_source(args.file)
     try:
         program = parse(source, args.file)
     except ProgramError as exc:
@@ -146,8 +128,6 @@ def _ins_ref(program: object, n: int) -> str:
 
 
 def _output_indices(names: Sequence[str]) -> list[int]:
-    from .isa import OUTPUT_INDEX
-
     out = []
     for name in names:
         for part in name.split(","):
@@ -159,12 +139,9 @@ def _output_indices(names: Sequence[str]) -> list[int]:
     return out
 
 
-# ------------------------------------------------------------------------------ entry point
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="vpasm", description="Assemble, check and run "
-                                "NV_vertex_program vertex programs.")
-    sub = p.add_subparsers(dest="command", required=True)
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Register check, fmt and info."""
     c = sub.add_parser("check", help="check programs against every load-time rule")
     c.add_argument("files", nargs="+", metavar="FILE")
     c.add_argument("--json", action="store_true", help="print the diagnostics as JSON")
@@ -184,45 +161,3 @@ def build_parser() -> argparse.ArgumentParser:
                    help="judge dead code for these outputs only (e.g. HPOS,COL0)")
     i.add_argument("--json", action="store_true")
     i.set_defaults(func=cmd_info)
-    for extra in _EXTRA_COMMANDS:
-        extra(sub)
-    return p
-
-
-def _run_commands(sub: argparse._SubParsersAction) -> None:
-    from .cli_run import add_commands
-
-    add_commands(sub)
-
-
-def _scene_commands(sub: argparse._SubParsersAction) -> None:
-    from .cli_scene import add_commands
-
-    add_commands(sub)
-
-
-# Sub-commands that live in their own modules.
-_EXTRA_COMMANDS: list = [_run_commands, _scene_commands]
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    out = Console(highlight=False, width=None if sys.stdout.isatty() else 160)
-    try:
-        return int(args.func(args, out))
-    except UsageError as exc:
-        print(f"vpasm: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except ProgramError as exc:
-        print(exc.render(), file=sys.stderr)
-        return EXIT_FAIL
-    except VPError as exc:
-        print(f"vpasm: error: {exc}", file=sys.stderr)
-        return EXIT_FAIL
-    except BrokenPipeError:
-        return EXIT_OK
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -13,10 +13,11 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from . import parse
-from .errors import InputError
-from .runtime import attribute_index, run
-from .tracing import check_finite, trace
+from .. import parse
+from ..asm.errors import InputError
+from ..sim.runtime import attribute_index, run
+from ..sim.tracing import check_finite, trace
+from .common import read_source
 
 _CONST = re.compile(r"^\s*(?:c\[\s*(\d+)\s*\]|(\d+))\s*=\s*(.+)$")
 
@@ -85,13 +86,11 @@ def parse_constants(table: str | None, items: list[str] | None) -> np.ndarray:
 
 
 def _program(path: str) -> Any:
-    from .cli import _read
-
-    return parse(_read(path), path)
+    return parse(read_source(path), path)
 
 
 def cmd_run(args: argparse.Namespace, out: Console) -> int:
-    from ._io import write_atomic
+    from .._io import write_atomic
 
     program = _program(args.file)
     attributes = parse_attributes(args.attr)
@@ -211,7 +210,7 @@ __all__ = ["add_commands"]
 
 
 def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
-    from .crosscheck import crosscheck
+    from ..verify.crosscheck import crosscheck
 
     program = _program(args.file)
     given = bool(args.attr or args.const or args.constants)

@@ -3,7 +3,7 @@ lighting program over the lecture's sphere and write out/lecture_lighting.npz; r
 SphereShading picture to out/sphere_shading.png; print the lighting validation of the lecture
 program against the OpenGL lighting equation.
 
-The scene (documented in vpasm.lighting): the SphereShading sphere (tetrahedron subdivided
+The scene (documented in vpasm.scene.lighting): the SphereShading sphere (tetrahedron subdivided
 6 times, 49152 vertices), a camera at (0, 0, 3) looking at the origin with a 45 degree
 perspective, one infinite light towards (1, 1, 1) in eye space, and the lecture applet's
 material k_a = 0.5, k_d = 0.7, k_s = 0.7, I_a = 0.5, I_l = 1, n_s = 5.
@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import check, parse, run
-from ._io import SOURCE_TREE, shipped, write_atomic
-from .errors import VPError
-from .lighting import LectureLighting
-from .meshes import tetra_sphere
+from .. import check, parse, run
+from .._io import SOURCE_TREE, shipped, write_atomic
+from ..asm.errors import VPError
+from ..scene.lighting import LectureLighting
+from ..scene.meshes import tetra_sphere
 
 # Output next to the project in a checkout (make run); in the working folder when installed.
 ROOT = SOURCE_TREE if SOURCE_TREE is not None else Path.cwd()
@@ -75,8 +75,8 @@ def lecture_lighting(out_dir: Path, depth: int = 6) -> dict[str, np.ndarray]:
 
 
 def main() -> int:
-    from .lighting import lecture_validation_summary
-    from .render import render_sphere_shading
+    from ..scene.lighting import lecture_validation_summary
+    from ..scene.render import render_sphere_shading
 
     status = check_programs()
     print("lecture lighting program over the SphereShading sphere:")

@@ -4,7 +4,7 @@ feedback on a headless OpenGL context (moderngl on Mesa llvmpipe).
 It exists as an independent cross-check of the NumPy executors: a second, unrelated
 implementation of every instruction of §2.14.1.10 (and NV_vertex_program1_1's DPH, RCC, SUB and
 ABS), executed by a real GL shader compiler. The translation is driven by one table,
-``EMITTERS``, that maps every opcode of ``vpasm.isa.OPCODES`` to the GLSL it becomes.
+``EMITTERS``, that maps every opcode of ``vpasm.asm.isa.OPCODES`` to the GLSL it becomes.
 
 What GLSL on llvmpipe can follow and what it cannot (measured by tests/test_glsl.py):
 
@@ -40,10 +40,10 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import live_masks
-from ..errors import InputError, VPError
-from ..ir import IDENTITY, Instruction, Program, RegFile, SrcReg
-from ..isa import COMPONENTS, HPOS, NUM_PARAMS, OPCODES, OUTPUT_NAMES
+from ...asm.analysis import live_masks
+from ...asm.errors import InputError, VPError
+from ...asm.ir import IDENTITY, Instruction, Program, RegFile, SrcReg
+from ...asm.isa import COMPONENTS, HPOS, NUM_PARAMS, OPCODES, OUTPUT_NAMES
 from . import RunInputs, canonical_nans, full_attribute
 
 #: Vertices per draw: bounds the GL buffers (and the Python-side copies) whatever the mesh size.
@@ -568,7 +568,7 @@ _GLSL_LINE = re.compile(r"\b\d+:(\d+)\(\d+\):\s*(error|warning)?:?\s*(.*)")
 
 def shared_context() -> tuple[Any, threading.RLock]:
     """The process's one headless GL context and the lock every user of it must hold (the
-    rasterizer in vpasm.render shares it with this backend, so that no two contexts fight over
+    rasterizer in vpasm.scene.render shares it with this backend, so that no two contexts fight over
     which one is current)."""
     with _LOCK:
         return _context(), _LOCK
@@ -645,7 +645,7 @@ def _check_error(ctx: Any, what: str) -> None:
 
 
 def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
-    """Run ``inputs.program`` over ``inputs.n`` vertices on GL; see vpasm.backends.RunInputs.
+    """Run ``inputs.program`` over ``inputs.n`` vertices on GL; see vpasm.sim.backends.RunInputs.
 
     Options (``inputs.options``): ``batch`` (vertices per draw, default 256K),
     ``zero_times_anything`` and ``ordered_compare`` (default: on unless numerics is ``fast``,

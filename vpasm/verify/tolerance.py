@@ -29,9 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .backends import RunInputs, full_attribute
-from .ir import Instruction, RegFile, SrcReg
-from .isa import NUM_OUTPUTS, NUM_PARAMS, NUM_TEMPS
+from ..asm.ir import Instruction, RegFile, SrcReg
+from ..asm.isa import NUM_OUTPUTS, NUM_PARAMS, NUM_TEMPS
+from ..sim.backends import RunInputs, full_attribute
 
 EPS32 = 2.0**-23  # an ulp of float32 relative to the value (upper bound for normal numbers)
 TINY = 2.0**-126  # smallest normal float32: a flushed denormal differs by less than this

@@ -14,12 +14,12 @@ from typing import Any
 
 import numpy as np
 
+from ..asm.analysis import live_masks
+from ..asm.ir import RegFile
+from ..asm.isa import OUTPUT_NAMES
+from ..asm.printer import format_instruction
 from . import numerics as nm
-from .analysis import live_masks
 from .backends.reference import Machine, Step
-from .ir import RegFile
-from .isa import OUTPUT_NAMES
-from .printer import format_instruction
 from .runtime import ProgramLike, prepare, run
 
 Vector = tuple[float, float, float, float]

@@ -1,6 +1,6 @@
-"""The numerics policies one value at a time: the compiled tier's twin of `vpasm.numerics`.
+"""The numerics policies one value at a time: the compiled tier's twin of `vpasm.sim.numerics`.
 
-The fused tier (`vpasm.backends.fused`) lowers a plan to one loop over the vertices; each plan
+The fused tier (`vpasm.sim.backends.fused`) lowers a plan to one loop over the vertices; each plan
 step becomes a call of the function here named ``<policy>_<step>`` (``spec_add``,
 ``fast_exp``, ``exact_lit``, ...), compiled by numba and inlined into the loop by LLVM. Each
 function does, for one vertex, exactly what the NumPy policy of the same name does for an array
@@ -11,7 +11,7 @@ Everything here runs in the CPU's default mode (round to nearest, no flush): ``s
 round-toward-zero adds and multiplies are emulated exactly as `numerics` does it (a float64
 product truncated to 24 bits; a float32 sum corrected by its TwoSum residual), so the bits do
 not depend on a rounding mode, on x86 or ARM alike. The transcendentals are vpasm's own
-(`vpasm.fmath`), never a library's.
+(`vpasm.sim.fmath`), never a library's.
 
 Invariants the kernels keep (and `fused` relies on): under ``spec`` every value is free of
 denormals (attributes are conditioned as they are loaded, every result is flushed), so the
@@ -88,7 +88,7 @@ _NAN32_BITS = np.int32(0x7FC00000)
 def like(x, v):  # (no annotations: numba matches an overload by its signature)
     """``v`` as a value of ``x``'s float type (float32 or float64): lets one definition serve
     spec's float32 and exact's float64 (compiled code only)."""
-    raise NotImplementedError("vpasm.backends.scalar.like is for compiled code")
+    raise NotImplementedError("vpasm.sim.backends.scalar.like is for compiled code")
 
 
 @overload(like, inline="always")
@@ -142,7 +142,7 @@ def arl(f: float) -> np.int32:
 def order(x):
     """numerics._order_key: -NaN < -Inf < ... < -0 < +0 < ... < +Inf < +NaN as integers
     (compiled code only)."""
-    raise NotImplementedError("vpasm.backends.scalar.order is for compiled code")
+    raise NotImplementedError("vpasm.sim.backends.scalar.order is for compiled code")
 
 
 @overload(order)  # (LLVM inlines it; numba-IR inlining of its selects warns)

@@ -2,7 +2,7 @@
 are set, read into a checked `Scene`.
 
 A scene names the program (a path relative to the scene file, or ``builtin:gl_light``), the
-layout its c[] follow (`vpasm.lighting.LAYOUTS`), the mesh and which mesh data feeds which v[]
+layout its c[] follow (`vpasm.scene.lighting.LAYOUTS`), the mesh and which mesh data feeds which v[]
 register, the camera (look-at with a perspective or orthographic projection; the layout tracks
 the matrices into c[] with TrackMatrixNV semantics), the lights and the material in OpenGL's
 terms or the lecture's k_a, k_d, k_s, I_a, I_l, n_s, optional extra tracked matrices and
@@ -28,12 +28,13 @@ from typing import Any, Final, NoReturn
 
 import numpy as np
 
+from .._io import shipped
+from ..asm.analysis import usage
+from ..asm.errors import InputError
+from ..asm.ir import Program
+from ..asm.isa import ATTRIB_CANONICAL, OUTPUT_INDEX
+from ..sim.runtime import attribute_index
 from . import meshes as _meshes
-from ._io import shipped
-from .analysis import usage
-from .errors import InputError
-from .ir import Program
-from .isa import ATTRIB_CANONICAL, OUTPUT_INDEX
 from .lighting import (
     BUILTIN_PROGRAMS,
     LAYOUTS,
@@ -49,7 +50,6 @@ from .lighting import (
     tracked,
 )
 from .meshes import Mesh
-from .runtime import attribute_index
 from .transforms import look_at, ortho, perspective, rotate, scale, translate
 
 #: The example scenes (examples/scenes/*.toml; shipped in the package too).
@@ -170,7 +170,7 @@ class SceneCamera:
 
 @dataclass(frozen=True)
 class RenderSettings:
-    """How a picture of the scene is drawn (`vpasm.render`)."""
+    """How a picture of the scene is drawn (`vpasm.scene.render`)."""
 
     size: tuple[int, int] = (512, 512)
     background: Vec4 = (0.0, 0.0, 0.0, 1.0)
@@ -255,9 +255,9 @@ class Scene:
             outputs: Sequence[str] | None = None) -> dict[str, np.ndarray]:
         """Run the program over ``obj``'s vertices; only ``outputs`` (default: the scene's)
         are computed."""
-        from .backends import full_attribute
-        from .numerics import get as numerics_policy
-        from .runtime import fill_attribute, run
+        from ..sim.backends import full_attribute
+        from ..sim.numerics import get as numerics_policy
+        from ..sim.runtime import fill_attribute, run
 
         wanted = list(outputs if outputs is not None else self.outputs)
         attributes = self.vertex_attributes(obj)
@@ -680,7 +680,7 @@ def _attribute_sources(t: _Table | None, layout: Layout) -> dict[int, str | tupl
 
 
 def _read_program(top: _Table, base: Path) -> tuple[Program, str]:
-    from . import parse
+    from ..asm import parse
 
     spec = top.string("program")
     if spec is None:

@@ -18,7 +18,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from ..ir import Program
+from ...asm.ir import Program
 
 
 @dataclass(frozen=True)
@@ -133,7 +133,7 @@ OPTIONS: dict[str, dict[str, tuple[str, Callable[[object], bool]]]] = {
 def check_options(backend: str, options: dict[str, object]) -> None:
     """Raise InputError for an option ``backend`` does not take (naming the ones it does) or
     a value it cannot use (saying what it must be)."""
-    from ..errors import InputError
+    from ...asm.errors import InputError
 
     known = OPTIONS[backend]
     for name, value in options.items():
@@ -147,9 +147,9 @@ def check_options(backend: str, options: dict[str, object]) -> None:
 
 
 _BACKENDS = {
-    "reference": "vpasm.backends.reference",
-    "simd": "vpasm.backends.simd",
-    "gl": "vpasm.backends.glsl",
+    "reference": "vpasm.sim.backends.reference",
+    "simd": "vpasm.sim.backends.simd",
+    "gl": "vpasm.sim.backends.glsl",
 }
 
 BACKEND_NAMES = tuple(_BACKENDS)

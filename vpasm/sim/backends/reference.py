@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from ...asm.ir import Instruction, Program, RegFile, SrcReg
+from ...asm.isa import NUM_OUTPUTS, NUM_PARAMS, NUM_TEMPS, OPCODES
 from .. import numerics as nm
-from ..ir import Instruction, Program, RegFile, SrcReg
-from ..isa import NUM_OUTPUTS, NUM_PARAMS, NUM_TEMPS, OPCODES
 from . import RunInputs, canonical_nans, full_attribute
 
 
@@ -143,7 +143,7 @@ assert set(SEMANTICS) | {"ARL"} == set(OPCODES), "every opcode needs a definitio
 @dataclass
 class Step:
     """What one instruction did, for tracing: operands after swizzle and negation and the full
-    result before masking (vpasm.tracing works out which registers changed)."""
+    result before masking (vpasm.sim.tracing works out which registers changed)."""
 
     index: int
     instruction: Instruction
@@ -219,7 +219,7 @@ class Machine:
 
 def execute(inputs: RunInputs, trace: Callable[[Step], None] | None = None
             ) -> dict[int, np.ndarray]:
-    """Run ``inputs.program`` over every vertex; see vpasm.backends.RunInputs."""
+    """Run ``inputs.program`` over every vertex; see vpasm.sim.backends.RunInputs."""
     numerics = nm.get(inputs.numerics)
     m = Machine(inputs.program, inputs.n, inputs.attributes, inputs.constants, numerics)
     m.run(trace)

@@ -11,7 +11,7 @@ same bits. Three policies trade speed against faithfulness to §2.14.1.11:
     sum stepped one ulp toward zero wherever its exact TwoSum residual shows it was rounded
     away from zero. Overflow truncates to +-FLT_MAX, never to Inf. RCP, RSQ, EXP, LOG and LIT
     (the spec's listed exceptions) are computed in float64 (vpasm's own exp2/log2,
-    `vpasm.fmath`) and rounded to the nearest float32. Denormal operands and results are
+    `vpasm.sim.fmath`) and rounded to the nearest float32. Denormal operands and results are
     flushed to a zero of the same sign.
     ``0 * x`` is ``+0`` for every x (Inf and NaN included, either zero sign). Every NaN that
     an operation produces is the canonical ``+NaN`` (0x7FC00000).
@@ -20,14 +20,14 @@ same bits. Three policies trade speed against faithfulness to §2.14.1.11:
     Plain IEEE NumPy: round to nearest, denormals kept, ``0 * Inf = NaN``, NaNs as NumPy
     produces them, MIN/MAX through ``np.minimum``/``np.maximum`` (so NaN and the sign of
     zero are not handled as the RTL says), IEEE comparisons in SLT/SGE. EXP.z, LOG.z and LIT's
-    power are vpasm's own float32 functions (`vpasm.fmath`: correctly rounded exp2/log2, pow
+    power are vpasm's own float32 functions (`vpasm.sim.fmath`: correctly rounded exp2/log2, pow
     within 0.51 ulp). The special values of EXP and LOG are still enforced. For speed the
     cheap operations (add, sub, mul, mad, dot, min, max, slt, sge, abs, neg, floor) do not
     silence NumPy's floating point warnings: run a program under :func:`quiet`. ``add``,
     ``sub``, ``mul`` and ``mad`` write into ``out=``.
 ``exact`` (float64)
     The ground truth: round to nearest in float64, vpasm's own float64 transcendentals
-    (within 0.52 ulp, `vpasm.fmath`), denormals kept, but the spec's semantic rules kept too
+    (within 0.52 ulp, `vpasm.sim.fmath`), denormals kept, but the spec's semantic rules kept too
     (``0 * x = +0``, canonical ``+NaN``, the SLT/SGE total order, the LIT clamp, the special
     values of RCP, RSQ, EXP, LOG and LIT).
 
@@ -104,7 +104,7 @@ _EXACT_FRAC_MAX = np.nextafter(1.0, 0.0)
 
 
 def _fm(name: str) -> Callable[..., Any]:
-    """vpasm's own float math (`vpasm.fmath`), as a NumPy ufunc: imported on first use, since
+    """vpasm's own float math (`vpasm.sim.fmath`), as a NumPy ufunc: imported on first use, since
     it brings numba in."""
     from . import fmath
 
@@ -811,7 +811,7 @@ class _Fast(Numerics):
     def exp(self, x: Operand) -> tuple[Any, Any, Any]:
         """EXP in float32: q.x = 2^floor(t) built from its bits (gradual underflow, so
         underflow to zero starts below -149), q.y = t - floor(t), q.z = q.x * exp2(q.y) with
-        vpasm's own exp2 (`vpasm.fmath`); the spec's special values where q.x is 0
+        vpasm's own exp2 (`vpasm.sim.fmath`); the spec's special values where q.x is 0
         (underflow, -Inf) or +Inf (overflow, +Inf). NaN passes through."""
         scalar, (t,) = _prep(_F32, x)
         with quiet():
@@ -839,7 +839,7 @@ class _Fast(Numerics):
 
             def power(yy: Array, ww: Array) -> Array:
                 # Integer powers multiplied out; others by the spec's own formula,
-                # EXP(w * LOG(y)), as vpasm's float32 pow (`vpasm.fmath.pow_32`). w = 0 gives
+                # EXP(w * LOG(y)), as vpasm's float32 pow (`vpasm.sim.fmath.pow_32`). w = 0 gives
                 # 1 for every base, as §2.14.1.10.17 notes.
                 _, yy, ww = _lit_clamp(lx[:0], yy, ww)
                 return _powers(yy, ww, _fast_pow)

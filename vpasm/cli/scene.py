@@ -1,19 +1,17 @@
 """``vpasm render``, ``vpasm validate-lighting`` and ``vpasm layouts``: scene files from the
 command line (`add_commands` registers them on vpasm's sub-command parser; ``python -m
-vpasm.cli_scene ...`` runs them on their own)."""
+vpasm.cli.scene ...`` runs them on their own)."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import re
-import sys
-from collections.abc import Sequence
 from typing import Any
 
 from rich.console import Console
 
-from .errors import InputError
+from ..asm.errors import InputError
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
 
@@ -40,8 +38,8 @@ def _check_png(path: str, what: str) -> None:
 
 
 def cmd_render(args: argparse.Namespace, out: Console) -> int:
-    from .render import compare_backends, render_scene, write_png
-    from .scene import load_scene
+    from ..scene.files import load_scene
+    from ..scene.render import compare_backends, render_scene, write_png
 
     _check_png(args.output, "-o")
     scene = load_scene(args.scene)
@@ -68,9 +66,9 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
 
 
 def cmd_validate_lighting(args: argparse.Namespace, out: Console) -> int:
-    from .lighting import validate_lighting
-    from .render import error_image, write_png
-    from .scene import load_scene
+    from ..scene.files import load_scene
+    from ..scene.lighting import validate_lighting
+    from ..scene.render import error_image, write_png
 
     if args.error_image:
         _check_png(args.error_image, "--error-image")
@@ -97,7 +95,7 @@ def cmd_validate_lighting(args: argparse.Namespace, out: Console) -> int:
 
 
 def cmd_layouts(args: argparse.Namespace, out: Console) -> int:
-    from .lighting import LAYOUTS
+    from ..scene.lighting import LAYOUTS
 
     names = args.names or list(LAYOUTS)
     for name in names:
@@ -140,14 +138,4 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     la.set_defaults(func=cmd_layouts)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """These commands through vpasm's own command line (which registers them)."""
-    from .cli import main as cli_main
-
-    return cli_main(argv)
-
-
-__all__ = ["add_commands", "main", "parse_size"]
-
-if __name__ == "__main__":
-    sys.exit(main())
+__all__ = ["add_commands", "parse_size"]

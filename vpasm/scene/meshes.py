@@ -3,7 +3,8 @@
 The centre piece is :func:`tetra_sphere`, the sphere of the lecture's SphereShading demo: a
 regular tetrahedron whose faces are split recursively, the new vertices pushed out onto the unit
 sphere.  :func:`uv_sphere`, :func:`grid` and :func:`torus` are small indexed meshes for tests and
-examples; :func:`flat` turns any mesh into per-face vertices with face normals (flat shading).
+examples; :func:`flat` turns any mesh into per-face vertices with face normals (flat shading);
+:func:`read_mesh_file` reads an OBJ, PLY, STL or OFF file (through trimesh).
 
 Conventions: triangles are wound counter-clockwise seen from the front (outside), so the
 right-hand-rule normal ``(p1 - p0) x (p2 - p0)`` points outwards, as OpenGL's default front face
@@ -13,8 +14,11 @@ right-hand-rule normal ``(p1 - p0) x (p2 - p0)`` points outwards, as OpenGL's de
 
 from __future__ import annotations
 
+import io
+import logging
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Final
 
 import numpy as np
@@ -22,9 +26,12 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "MAX_TETRA_DEPTH",
+    "MESH_FORMATS",
     "Mesh",
+    "MeshFileError",
     "flat",
     "grid",
+    "read_mesh_file",
     "tetra_sphere",
     "torus",
     "triangle_normals",
@@ -36,9 +43,15 @@ MAX_TETRA_DEPTH: Final = 9
 
 
 def _frozen_array(value: ArrayLike, dtype: type, name: str) -> NDArray:
-    arr = np.array(value, dtype=dtype, copy=True, order="C")
+    with np.errstate(over="ignore"):  # a float64 beyond float32 becomes Inf, refused below
+        arr = np.array(value, dtype=dtype, copy=True, order="C")
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"Mesh.{name} must have shape (N, 3), got {arr.shape}")
+    if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+        # A NaN or infinite coordinate is never a surface; it would reach the program as data.
+        row = int(np.argwhere(~np.isfinite(arr))[0][0])
+        values = ", ".join(f"{x:g}" for x in arr[row])
+        raise ValueError(f"Mesh.{name}: vertex {row} is ({values}); every value must be finite")
     arr.setflags(write=False)
     return arr
 
@@ -309,3 +322,108 @@ def torus(R: float = 1.0, r: float = 0.25, nu: int = 32, nv: int = 16) -> Mesh:
     # d/du x d/dv points outwards; rows are u, columns v, both wrap.
     triangles = _quad_grid(nu, nv, wrap_rows=True, wrap_cols=True)
     return Mesh(positions, normals, triangles, f"torus({R:g}, {r:g}, {nu}, {nv})")
+
+
+# --------------------------------------------------------------------------------------------
+# mesh files
+# --------------------------------------------------------------------------------------------
+
+#: The formats :func:`read_mesh_file` reads (by file suffix); OBJ and OFF are text formats.
+MESH_FORMATS: Final = ("obj", "ply", "stl", "off")
+_TEXT_FORMATS: Final = ("obj", "off")
+_FLT_MAX: Final = float(np.finfo(np.float32).max)
+
+
+class MeshFileError(ValueError):
+    """A mesh file that cannot be read; the message names the file and says why."""
+
+
+def read_mesh_file(path: str | Path, name: str | None = None
+                   ) -> tuple[Mesh, NDArray[np.float64] | None]:
+    """The mesh in an OBJ, PLY, STL or OFF file, and its ``(N, 4)`` RGBA vertex colours in
+    0..1 (``None`` when the file has none).
+
+    Vertices and triangles as the file has them (``process=False``: nothing merged or
+    reordered, polygons split into triangles); normals from the file, else trimesh's
+    angle-weighted vertex normals. Every problem is one `MeshFileError` whose message starts
+    with ``name`` (default: the path): no such file, a folder, an unknown suffix, binary bytes
+    in a text format, a file trimesh cannot parse, no triangles, a NaN or infinite coordinate.
+    """
+    p = Path(path)
+    label = name if name is not None else str(path)
+    fmt = p.suffix.lower().lstrip(".")
+    if p.is_dir():
+        raise MeshFileError(f"{label} is a folder, not a mesh file")
+    if fmt not in MESH_FORMATS:
+        raise MeshFileError(f"{label}: unknown mesh format {p.suffix or '(no suffix)'!r}; "
+                            "vpasm reads .obj, .ply, .stl and .off files")
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise MeshFileError(f"{label}: no such file") from None
+    except OSError as exc:
+        raise MeshFileError(f"{label}: cannot read: {exc.strerror or exc}") from None
+    if fmt in _TEXT_FORMATS:
+        nul = data.find(b"\0")
+        if nul >= 0:
+            raise MeshFileError(f"{label}: binary data (a NUL byte at offset {nul}), but an "
+                                f"{fmt.upper()} file is text")
+        # OBJ and OFF keywords and numbers are ASCII; other bytes can only be in comments or
+        # names, so latin-1 (one character per byte) reads any file that is not UTF-8.
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            text = data.decode("latin-1")
+        stream: io.IOBase = io.StringIO(text)
+    else:
+        stream = io.BytesIO(data)
+    loaded = _trimesh_load(stream, fmt, p, label)
+    faces = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))))
+    if faces.size == 0:
+        raise MeshFileError(f"{label} holds no triangles")
+    positions = np.asarray(loaded.vertices, dtype=np.float64)
+    # Before the normals, which trimesh would compute from a NaN with NumPy's warnings.
+    bad = ~(np.abs(positions) <= _FLT_MAX)
+    if bad.any():
+        row = int(np.argwhere(bad)[0][0])
+        values = ", ".join(f"{x:g}" for x in positions[row])
+        raise MeshFileError(f"{label}: vertex {row} is ({values}); coordinates must be finite "
+                            "float32 numbers")
+    try:
+        with np.errstate(all="ignore"):
+            normals = np.asarray(loaded.vertex_normals, dtype=np.float64)
+    except Exception as exc:  # trimesh derives them from the faces: a bad face shows here
+        raise MeshFileError(f"{label}: not a usable {fmt.upper()} mesh ({_why(exc)})") from None
+    colors = None
+    visual = getattr(loaded, "visual", None)
+    if visual is not None and getattr(visual, "kind", None) == "vertex":
+        colors = np.asarray(visual.vertex_colors, dtype=np.float64)[:, :4] / 255.0
+    try:
+        return Mesh(positions, normals, faces.astype(np.int64), p.name), colors
+    except ValueError as exc:
+        raise MeshFileError(f"{label}: {exc}") from None
+
+
+def _trimesh_load(stream: io.IOBase, fmt: str, path: Path, label: str) -> object:
+    import trimesh
+
+    # trimesh reports through the logging module, and Python prints a library's warnings to
+    # stderr when the application configured no logging: a handler of our own keeps them out
+    # of vpasm's output (its errors still raise, and become the message below).
+    logger = logging.getLogger("trimesh")
+    if not logger.handlers:
+        logger.addHandler(logging.NullHandler())
+    try:
+        return trimesh.load(stream, file_type=fmt, force="mesh", process=False,
+                            resolver=trimesh.resolvers.FilePathResolver(str(path)))
+    except Exception as exc:  # a parser fails in its own ways on a bad file: say which file
+        raise MeshFileError(f"{label}: not a readable {fmt.upper()} mesh ({_why(exc)})"
+                            ) from None
+
+
+def _why(exc: BaseException) -> str:
+    if isinstance(exc, KeyError):  # a PLY without x, y, z (or an OBJ face without vertices)
+        return f"no {exc.args[0]!r} in the file, which a mesh needs"
+    if isinstance(exc, IndexError):
+        return "a face refers to a vertex the file does not have"
+    return str(exc) or type(exc).__name__

@@ -17,8 +17,8 @@ import tomllib
 from pathlib import Path
 
 from vpasm.scene.files import SCENES, scene_from_dict
-from vpasm.scene.lighting import validate_lighting
 from vpasm.scene.render import grid, label, render_scene, write_png
+from vpasm.verify.lighting import validate_lighting
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -15,7 +15,7 @@ from strategies import programs
 import vpasm
 from vpasm.asm.isa import Version
 from vpasm.cli.main import main
-from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.layouts import LectureLighting
 from vpasm.scene.meshes import tetra_sphere
 from vpasm.sim.backends import get_executor
 from vpasm.sim.runtime import prepare

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.layouts import LectureLighting
 
 ROOT = Path(__file__).resolve().parent.parent
 PROGRAMS = ROOT / "programs"

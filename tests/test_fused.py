@@ -21,7 +21,7 @@ from test_executors import assert_same_bits, random_inputs
 import vpasm
 from vpasm.asm.errors import InputError
 from vpasm.asm.isa import Version
-from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.layouts import LectureLighting
 from vpasm.scene.meshes import tetra_sphere
 from vpasm.sim.backends import fused, simd
 from vpasm.sim.runtime import prepare

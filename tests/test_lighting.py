@@ -1,4 +1,4 @@
-"""Tests of the lighting validation (vpasm/scene/lighting.py): the fixed-function equation against
+"""Tests of the lighting validation (vpasm/verify/lighting.py): the fixed-function equation against
 hand-computed values, its tolerance (derived, not a blanket epsilon), the lecture program and
 the built-in gl_light program passing, deliberately broken programs failing with their worst
 vertex named, and ``vpasm validate-lighting``."""
@@ -16,17 +16,10 @@ import numpy as np
 import pytest
 
 from vpasm.scene.files import SCENES, load_scene, scene_from_dict
-from vpasm.scene.lighting import (
-    Camera,
-    LectureLighting,
-    Light,
-    LightModel,
-    Material,
-    fixed_function,
-    lecture_validation_summary,
-    validate_lighting,
-)
+from vpasm.scene.layouts import LectureLighting
 from vpasm.scene.meshes import tetra_sphere
+from vpasm.scene.terms import Camera, Light, LightModel, Material
+from vpasm.verify.lighting import fixed_function, lecture_validation_summary, validate_lighting
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 BROKEN = sorted(FIXTURES.glob("broken_*.toml"))
@@ -171,7 +164,7 @@ def test_the_other_example_scenes_pass(name: str) -> None:
 
 
 def test_two_sided_lighting_validates_bfc0(tmp_path: Path) -> None:
-    from vpasm.scene.lighting import GL_LIGHT_PROGRAM
+    from vpasm.scene.layouts import GL_LIGHT_PROGRAM
 
     scene = load_scene(SCENES / "spotlight.toml")
     report = validate_lighting(scene)

@@ -13,7 +13,7 @@ from test_executors import assert_same_bits
 
 import vpasm
 from vpasm.asm.errors import InputError
-from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.layouts import LectureLighting
 from vpasm.scene.meshes import tetra_sphere
 from vpasm.sim.backends import fused, scalar, simd
 from vpasm.sim.runtime import prepare
@@ -94,7 +94,7 @@ _SMALL_STACK = """
 import threading
 import numpy as np
 import vpasm
-from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.layouts import LectureLighting
 src = open("programs/lecture_lighting.vp").read()
 pos = np.zeros((4_000_000, 3), np.float32)
 pos[:, 2] = 1

@@ -1,4 +1,4 @@
-"""Tests of scene files (vpasm/scene/files.py) and the c[] layouts (vpasm/scene/lighting.py):
+"""Tests of scene files (vpasm/scene/files.py) and the c[] layouts (vpasm/scene/layouts.py):
 what a scene turns into (tracked matrices with TrackMatrixNV semantics, layout registers,
 attributes, outputs), mesh files read through trimesh, and one clear message naming the key for
 every mistake."""
@@ -15,7 +15,8 @@ import pytest
 import vpasm
 from vpasm.asm.errors import VPError
 from vpasm.scene.files import SCENES, SceneError, load_scene, loads_scene, scene_from_dict
-from vpasm.scene.lighting import LAYOUTS, Camera, LectureLighting
+from vpasm.scene.layouts import LAYOUTS, LectureLighting
+from vpasm.scene.terms import Camera
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -26,7 +27,7 @@ BASE: dict[str, Any] = {
     "mesh": {"kind": "tetra_sphere", "depth": 1},
     "camera": {"eye": [0.0, 0.0, 3.0], "fovy": 45.0, "near": 1.0, "far": 10.0},
     "light": {"direction": [1.0, 1.0, 1.0]},
-    "lecture": {"k_a": 0.5, "k_d": 0.7, "k_s": 0.7, "I_a": 0.5, "I_l": 1.0, "n_s": 5.0},
+    "lecture": {"k_a": 0.5, "k_d": 0.7, "k_s": 0.7, "I_a": 0.5, "I_l": 2.0, "n_s": 5.0},
 }
 
 

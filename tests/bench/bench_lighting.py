@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import vpasm
-from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.layouts import LectureLighting
 from vpasm.scene.meshes import tetra_sphere
 from vpasm.sim.backends import RunInputs, fused, get_executor, simd
 from vpasm.sim.runtime import prepare
@@ -160,7 +160,7 @@ import sys
 import numpy as np
 import vpasm
 from vpasm.sim.backends import fused, get_executor, simd
-from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.layouts import LectureLighting
 from vpasm.sim.runtime import prepare
 
 def status(key):
@@ -233,7 +233,7 @@ t1 = time.perf_counter()
 import numpy as np
 import vpasm
 from vpasm.sim.backends import simd
-from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.layouts import LectureLighting
 from vpasm.sim.runtime import prepare
 pos = np.ones((1000, 3), np.float32)
 run = prepare(vpasm.parse(open({program!r}).read()), {{"OPOS": pos, "NRML": pos}},

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import vpasm
-from vpasm.scene.lighting import LectureLighting
+from vpasm.scene.layouts import LectureLighting
 from vpasm.scene.meshes import tetra_sphere
 from vpasm.sim.backends import get_executor, simd
 from vpasm.sim.runtime import prepare

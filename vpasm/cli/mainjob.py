@@ -21,7 +21,7 @@ import numpy as np
 from .. import check, parse, run
 from .._io import SOURCE_TREE, shipped, write_atomic
 from ..asm.errors import VPError
-from ..scene.lighting import LectureLighting
+from ..scene.layouts import LectureLighting
 from ..scene.meshes import tetra_sphere
 
 # Output next to the project in a checkout (make run); in the working folder when installed.
@@ -75,8 +75,8 @@ def lecture_lighting(out_dir: Path, depth: int = 6) -> dict[str, np.ndarray]:
 
 
 def main() -> int:
-    from ..scene.lighting import lecture_validation_summary
     from ..scene.render import render_sphere_shading
+    from ..verify.lighting import lecture_validation_summary
 
     status = check_programs()
     print("lecture lighting program over the SphereShading sphere:")

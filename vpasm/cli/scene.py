@@ -67,8 +67,8 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
 
 def cmd_validate_lighting(args: argparse.Namespace, out: Console) -> int:
     from ..scene.files import load_scene
-    from ..scene.lighting import validate_lighting
     from ..scene.render import error_image, write_png
+    from ..verify.lighting import validate_lighting
 
     if args.error_image:
         _check_png(args.error_image, "--error-image")
@@ -95,7 +95,7 @@ def cmd_validate_lighting(args: argparse.Namespace, out: Console) -> int:
 
 
 def cmd_layouts(args: argparse.Namespace, out: Console) -> int:
-    from ..scene.lighting import LAYOUTS
+    from ..scene.layouts import LAYOUTS
 
     names = args.names or list(LAYOUTS)
     for name in names:

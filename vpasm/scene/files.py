@@ -2,7 +2,7 @@
 are set, read into a checked `Scene`.
 
 A scene names the program (a path relative to the scene file, or ``builtin:gl_light``), the
-layout its c[] follow (`vpasm.scene.lighting.LAYOUTS`), the mesh and which mesh data feeds which v[]
+layout its c[] follow (`vpasm.scene.layouts.LAYOUTS`), the mesh and which mesh data feeds which v[]
 register, the camera (look-at with a perspective or orthographic projection; the layout tracks
 the matrices into c[] with TrackMatrixNV semantics), the lights and the material in OpenGL's
 terms or the lecture's k_a, k_d, k_s, I_a, I_l, n_s, optional extra tracked matrices and
@@ -24,7 +24,7 @@ import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Final, NoReturn
+from typing import Any, Final, NoReturn, Protocol
 
 import numpy as np
 
@@ -35,21 +35,9 @@ from ..asm.ir import Program
 from ..asm.isa import ATTRIB_CANONICAL, OUTPUT_INDEX
 from ..sim.runtime import attribute_index
 from . import meshes as _meshes
-from .lighting import (
-    BUILTIN_PROGRAMS,
-    LAYOUTS,
-    Camera,
-    Layout,
-    LayoutContext,
-    LayoutError,
-    LectureTerms,
-    Light,
-    LightModel,
-    Material,
-    Vec4,
-    tracked,
-)
+from .layouts import BUILTIN_PROGRAMS, LAYOUTS, Layout, LayoutContext, LayoutError, tracked
 from .meshes import Mesh
+from .terms import Camera, LectureTerms, Light, LightModel, Material, Vec4
 from .transforms import look_at, ortho, perspective, rotate, scale, translate
 
 #: The example scenes (examples/scenes/*.toml; shipped in the package too).
@@ -63,6 +51,7 @@ __all__ = [
     "SceneCamera",
     "SceneError",
     "SceneObject",
+    "VertexErrors",
     "load_scene",
     "loads_scene",
     "scene_from_dict",
@@ -275,6 +264,17 @@ class Scene:
             hpos = np.broadcast_to(pos, (obj.mesh.vertex_count, 4)) @ mvp.T
             result = {"HPOS": hpos.astype(policy.dtype), **result}
         return result
+
+
+class VertexErrors(Protocol):
+    """Per object and output (in the scene's order), each vertex's error and its tolerance: what
+    `vpasm.verify.lighting.LightingReport` holds and `vpasm.scene.render.error_image` draws."""
+
+    @property
+    def errors(self) -> Sequence[tuple[str, np.ndarray]]: ...
+
+    @property
+    def tolerances(self) -> Sequence[tuple[str, np.ndarray]]: ...
 
 
 # --------------------------------------------------------------------------------------------

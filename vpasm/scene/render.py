@@ -30,7 +30,7 @@ from ..asm.errors import InputError, VPError
 
 if TYPE_CHECKING:
     from .files import Scene
-    from .lighting import LightingReport
+    from .files import VertexErrors as LightingReport  # what verify.lighting's report holds
 
 __all__ = [
     "Comparison",

@@ -1,9 +1,20 @@
 """The front end of every run: turns what a user gives (names or numbers for attributes, a dict
 or an array of constants, output names, source text or a Program) into `RunInputs`, picks the
-executor, and hands back ``{output name: (n, 4) array}``."""
+executor, and hands back ``{output name: (n, 4) array}``.
+
+Every input is checked here, once, and a mistake is one `InputError` naming the input. The
+rules (spec/ISA.md §11): values are numbers (ints or floats: no bools, strings, complex numbers
+or objects such as None); NaN and ±Inf are taken as they are, in attributes and program
+parameters alike, since the machine holds them and §2.14.1.11 says what every instruction does
+with them; a finite value beyond float32's range is refused (the machine would hold ±Inf, not
+the number given); a run that would not fit in the memory available is refused before anything
+is allocated.
+"""
 
 from __future__ import annotations
 
+import operator
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
@@ -18,14 +29,48 @@ from .backends import BACKEND_NAMES, RunInputs, check_options, get_executor
 
 ProgramLike = Program | str | bytes
 DEFAULT_ATTRIBUTE = (0.0, 0.0, 0.0, 1.0)
+#: The smallest float64 magnitude that float32 rounds to Inf: 2^128 - 2^103, halfway between
+#: FLT_MAX and 2^128 (a tie rounds to the even neighbour, 2^128, i.e. Inf).
+_F32_OVERFLOW = 2.0**128 - 2.0**103
+_DIGITS = re.compile(r"[0-9]+")  # register numbers are ASCII digits (not "²" or "٠")
 
 
 def as_program(program: ProgramLike) -> Program:
+    """A `Program` as it is, or program text (str or bytes) parsed; anything else is an
+    `InputError`."""
     if isinstance(program, Program):
         return program
+    if isinstance(program, bytearray | memoryview):
+        program = bytes(program)
+    if not isinstance(program, str | bytes):
+        raise InputError(f"program: expected program text (str or bytes) or a vpasm.Program, "
+                         f"not {type(program).__name__}")
     from ..asm import parse
 
     return parse(program)
+
+
+def policy_of(numerics: object) -> nm.Numerics:
+    """The numerics policy named ``numerics``; an `InputError` naming the choices."""
+    if not isinstance(numerics, str) or numerics not in nm.NAMES:
+        raise InputError(f"unknown numerics policy {numerics!r}; choose one of "
+                         + ", ".join(nm.NAMES))
+    return nm.get(numerics)
+
+
+def vertex_count(n: object) -> int:
+    """``n`` as a vertex count: a whole number >= 0 (an int or NumPy integer; not 2.5, "3" or
+    True)."""
+    if isinstance(n, bool | np.bool_):
+        raise InputError(f"vertex count n={n!r}: expected a whole number, not a bool")
+    try:
+        count = operator.index(n)  # type: ignore[arg-type]
+    except TypeError:
+        raise InputError(f"vertex count n={n!r}: expected a whole number, not "
+                         f"{type(n).__name__}") from None
+    if count < 0:
+        raise InputError(f"vertex count {count} is negative")
+    return count
 
 
 def attribute_index(key: int | str) -> int:
@@ -36,7 +81,7 @@ def attribute_index(key: int | str) -> int:
         name = key.strip()
         if name.startswith("v[") and name.endswith("]"):
             name = name[2:-1].strip()
-        if name.isdigit():
+        if _DIGITS.fullmatch(name):
             index = int(name)
         elif name.upper() in ATTRIB_NAMES:
             index = ATTRIB_NAMES[name.upper()]
@@ -63,15 +108,70 @@ def output_index(key: int | str) -> int:
     raise InputError(f"unknown output register {key!r}; outputs are " + ", ".join(OUTPUT_NAMES))
 
 
+def numbers(values: Any, what: str, row: str = "vertex {}") -> np.ndarray:
+    """``values`` as an array of numbers: float arrays as they are (no copy), integers as
+    float64. Refused, naming ``what``: ragged lists, bools, complex numbers, strings, objects
+    (None included), and finite values beyond float32's range."""
+    if isinstance(values, str | bytes):
+        raise InputError(f"{what}: expected numbers, not a {type(values).__name__} "
+                         f"({values!r:.40})")
+    try:
+        a = np.asarray(values)
+    except (TypeError, ValueError) as exc:  # ragged nesting, or an object NumPy cannot take
+        raise InputError(f"{what}: not an array of numbers ({_first_line(exc)})") from None
+    kind = a.dtype.kind
+    if kind == "b":
+        raise InputError(f"{what}: expected numbers, got bools (write 1.0 / 0.0 if meant)")
+    if kind == "c":
+        raise InputError(f"{what}: expected real numbers, got complex values")
+    if kind not in "fiu":
+        detail = {"U": "strings", "S": "bytes", "M": "dates", "m": "time spans",
+                  "V": "records"}.get(kind, f"{a.dtype} values")
+        if kind == "O":  # a list holding None, a string, a Fraction...: name the first one
+            odd = [x for x in a.reshape(-1)[:10_000] if isinstance(x, bool) or not isinstance(
+                x, int | float | np.integer | np.floating)]
+            detail = f"{odd[0]!r:.40} among them" if odd else "Python objects"
+        raise InputError(f"{what}: expected numbers, got {detail}")
+    if kind in "iu" or a.dtype == np.float16 or a.dtype.itemsize > 8:
+        a = a.astype(np.float64)
+    if a.dtype == np.float64 and a.size:
+        _refuse_overflow(a, what, row)
+    return a
+
+
+def _first_line(exc: BaseException) -> str:
+    return str(exc).split("\n")[0].split(". The detected")[0]
+
+
+def _refuse_overflow(a: np.ndarray, what: str, row: str) -> None:
+    """A finite float64 that float32 would round to ±Inf is not the number it claims to be
+    on this machine: refuse it, naming where it is (``row``: how a row is called, e.g.
+    ``"vertex {}"``). Two reductions decide the common case (everything in range) without a
+    temporary array."""
+    lo, hi = a.min(), a.max()
+    if -_F32_OVERFLOW < lo and hi < _F32_OVERFLOW:
+        return
+    with np.errstate(invalid="ignore"):
+        bad = np.isfinite(a) & (np.abs(a) >= _F32_OVERFLOW)
+    if not bad.any():  # only ±Inf or NaN: taken as they are
+        return
+    place = tuple(int(i) for i in np.argwhere(bad)[0])
+    comp = "xyzw"[place[-1]] if a.ndim and place[-1] < 4 else str(place[-1:])
+    if a.ndim == 2 and row.startswith("c["):
+        where = f"{row.format(place[0])}.{comp} ="
+    elif a.ndim == 2 and a.shape[0] > 1:
+        where = f"{row.format(place[0])} component {comp}:"
+    else:
+        where = f"component {comp}:"
+    raise InputError(f"{what}: {where} {float(a[place]):g} is beyond float32's range "
+                     f"(largest {np.finfo(np.float32).max:.8g}); write inf for infinity")
+
+
 def fill_attribute(values: Any, key: object) -> np.ndarray:
     """Check (n, k) per-vertex data or a 1-D current value of k <= 4 components; returned as
     (rows, k) without copying float arrays. Missing components are filled later, the way
     VertexAttrib{k}NV fills a register (§2.14.1.1: y, z are 0 and w is 1)."""
-    a = np.asarray(values)
-    if a.dtype.kind not in "fiu" or a.dtype == np.float16:
-        a = np.asarray(values, dtype=np.float64)
-    elif a.dtype.kind in "iu":
-        a = a.astype(np.float64)
+    a = numbers(values, f"attribute {key}")
     if a.ndim == 1:
         a = a[None, :]
     if a.ndim != 2 or not 1 <= a.shape[1] <= 4:
@@ -80,38 +180,42 @@ def fill_attribute(values: Any, key: object) -> np.ndarray:
     return a
 
 
-def constants_array(constants: Any) -> np.ndarray:
-    """A (96, 4) float64 table from None, a (96, 4) array, or {index: (x, y, z, w)}."""
+def constants_array(constants: Any, what: str = "constants") -> np.ndarray:
+    """A (96, 4) float64 table from None (all zeros, §2.14.1.2), a (96, 4) array, or
+    {index: (x, y, z, w)} (1 to 4 values each; the rest of the table zeros). An array must
+    have all 96 rows: one with fewer or more is a mistake, not a start of the table."""
     table = np.zeros((NUM_PARAMS, 4))  # §2.14.1.2: program parameters start at (0,0,0,0)
     if constants is None:
         return table
     if isinstance(constants, Mapping):
         for key, value in constants.items():
             index = _param_index(key)
-            v = np.asarray(value, dtype=np.float64).reshape(-1)
+            v = numbers(value, f"c[{index}]").reshape(-1)
             if not 1 <= v.size <= 4:
                 raise InputError(f"c[{index}]: expected 1 to 4 values, got {v.size}")
             table[index, : v.size] = v
         return table
-    a = np.asarray(constants, dtype=np.float64)
-    if a.ndim != 2 or a.shape[1] != 4 or not 1 <= a.shape[0] <= NUM_PARAMS:
-        raise InputError(f"constants: expected a (96, 4) array (or fewer rows), got shape "
-                         f"{a.shape}")
-    table[: a.shape[0]] = a
+    a = numbers(constants, what, "c[{}]")
+    if a.shape != (NUM_PARAMS, 4):
+        raise InputError(f"{what}: expected a (96, 4) array, one row per program parameter "
+                         f"c[0]..c[95], got shape {a.shape}; give a few as {{index: values}}")
+    table[:] = a
     return table
 
 
 def _param_index(key: object) -> int:
+    if isinstance(key, bool) or not isinstance(key, int | np.integer | str):
+        raise InputError(f"constant {key!r}: name a program parameter by its number or 'c[N]'")
     text = str(key).strip()
     if text.startswith("c[") and text.endswith("]"):
-        text = text[2:-1]
-    if not text.isdigit() or not 0 <= int(text) < NUM_PARAMS:
+        text = text[2:-1].strip()
+    if not _DIGITS.fullmatch(text) or not 0 <= int(text) < NUM_PARAMS:
         raise InputError(f"constant {key!r}: program parameters are c[0] to c[95]")
     return int(text)
 
 
 def prepare(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
-            constants: Any = None, outputs: Iterable[int | str] | None = None,
+            constants: Any = None, outputs: Iterable[int | str] | int | str | None = None,
             numerics: str = "spec", n: int | None = None,
             options: dict[str, object] | None = None) -> RunInputs:
     """Check and normalise the inputs of a run (see `run`)."""
@@ -119,7 +223,10 @@ def prepare(program: ProgramLike, attributes: Mapping[int | str, Any] | None = N
     if prog.is_state_program:
         raise InputError("this is a vertex state program (!!VSP1.0): run it with "
                          "run_state_program()")
-    policy = nm.get(numerics)
+    policy = policy_of(numerics)
+    if attributes is not None and not isinstance(attributes, Mapping):
+        raise InputError(f"attributes: expected a mapping {{register: values}}, not "
+                         f"{type(attributes).__name__}")
     given: dict[int, np.ndarray] = {}
     per_vertex: dict[int, int] = {}  # attribute -> vertex count, for (n, k) arrays
     for key, value in (attributes or {}).items():
@@ -127,53 +234,113 @@ def prepare(program: ProgramLike, attributes: Mapping[int | str, Any] | None = N
         if index in given:
             raise InputError(f"attribute {key!r} given twice (v[{index}])")
         given[index] = fill_attribute(value, f"v[{index}]")
-        if np.ndim(value) == 2:
+        if np.ndim(given[index]) == 2 and np.ndim(value) == 2:
             per_vertex[index] = given[index].shape[0]
     if n is None:
         if len(set(per_vertex.values())) > 1:
             detail = ", ".join(f"v[{k}]: {s}" for k, s in sorted(per_vertex.items()))
             raise InputError(f"attributes have different vertex counts ({detail})")
         n = next(iter(per_vertex.values()), 1)
+    n = vertex_count(n)
     for k, count in per_vertex.items():
         if count != n:
             raise InputError(f"attribute v[{k}] has {count} vertices, expected {n}")
-    if n < 0:
-        raise InputError(f"vertex count {n} is negative")
     used = set(usage(prog).attributes)
     if prog.position_invariant:
         used.add(0)  # GL computes o[HPOS] from v[OPOS] itself (NV_vertex_program1_1 §2.14.B)
     attrs = {k: given.get(k, np.asarray([DEFAULT_ATTRIBUTE])) for k in sorted(used)}
-    wanted = tuple(dict.fromkeys(output_index(o) for o in outputs)) if outputs is not None \
-        else tuple(sorted({i.dst.index for i in prog.instructions
-                           if i.dst.file is RegFile.OUTPUT}))
-    table = policy.condition(constants_array(constants))
-    return RunInputs(prog, int(n), attrs, np.ascontiguousarray(table), wanted, policy.name,
+    if outputs is None:
+        wanted = tuple(sorted({i.dst.index for i in prog.instructions
+                               if i.dst.file is RegFile.OUTPUT}))
+    else:
+        if isinstance(outputs, str | int | np.integer):  # one name ("HPOS"), not its letters
+            outputs = [outputs]
+        elif not isinstance(outputs, Iterable) or isinstance(outputs, bytes | Mapping):
+            raise InputError(f"outputs: expected output names like ['HPOS', 'COL0'], not "
+                             f"{type(outputs).__name__}")
+        wanted = tuple(dict.fromkeys(output_index(o) for o in outputs))
+    with np.errstate(over="ignore"):  # out-of-range values were refused: none overflows here
+        table = policy.condition(constants_array(constants))
+    return RunInputs(prog, n, attrs, np.ascontiguousarray(table), wanted, policy.name,
                      dict(options or {}))
 
 
+def memory_needed(inputs: RunInputs, backend: str, given: Iterable[int] = ()) -> int:
+    """Bytes a run allocates beyond its inputs, roughly and on the high side: each output not
+    in ``given`` (caller's buffers) is an (n, 4) array of the policy dtype; the reference
+    executor also keeps every register component it computes as an n-vertex array (temporaries,
+    attributes, outputs and the operands of one instruction); gl reads its results back as
+    float32 first. The simd executor works in cache-sized chunks: its outputs are all."""
+    itemsize = nm.get(inputs.numerics).dtype.itemsize
+    row = 4 * itemsize * inputs.n  # one (n, 4) array
+    outputs = [o for o in inputs.outputs if o not in set(given)]
+    needed = row * len(outputs)
+    if backend == "reference":
+        temps = {i.dst.index for i in inputs.program.instructions if i.dst.file is RegFile.TEMP}
+        needed += row * (len(temps) + len(inputs.attributes) + len(inputs.outputs) + 3)
+    elif backend == "gl":
+        needed += 16 * inputs.n * len(outputs) if itemsize != 4 else 0
+    return needed
+
+
+def available_memory() -> int:
+    """Bytes of memory the system can give without swapping (psutil's estimate)."""
+    import psutil
+
+    return int(psutil.virtual_memory().available)
+
+
+def check_memory(needed: int, what: str) -> None:
+    """Refuse, before allocating, what does not fit: an `InputError` with both numbers."""
+    if needed <= 64 << 20:  # small runs: not worth asking the system
+        return
+    free = available_memory()
+    if needed > free:
+        raise InputError(f"{what} would need about {_size(needed)} of memory, but "
+                         f"{_size(free)} is available; run fewer vertices at a time")
+
+
+def _size(n: float) -> str:
+    for unit in ("bytes", "KiB", "MiB", "GiB", "TiB"):
+        if n < 1024 or unit == "TiB":
+            return f"{n:.1f} {unit}" if unit != "bytes" else f"{int(n)} bytes"
+        n /= 1024
+    raise AssertionError  # pragma: no cover
+
+
 def run(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
-        constants: Any = None, outputs: Iterable[int | str] | None = None,
+        constants: Any = None, outputs: Iterable[int | str] | int | str | None = None,
         numerics: str = "spec", backend: str = "simd", n: int | None = None,
         **options: object) -> dict[str, np.ndarray]:
     """Run a vertex program over every vertex.
 
     ``attributes`` maps a register (2, "NRML", "v[2]") to (n, k) per-vertex data or a single
     current value; registers the program reads but nobody gives hold (0, 0, 0, 1).
-    ``constants`` is {index: (x, y, z, w)} or a (96, 4) array. ``outputs`` names the output
-    registers wanted (default: every one the program writes); only the instructions and
-    components they depend on are computed. ``out={"COL0": array, ...}`` fills the given
-    (n, 4) arrays of the policy dtype in place (see `output_buffers`). Returns {"HPOS": (n, 4)
-    array, ...}. Other keyword options go to the backend (simd: threads, chunk, jit,
-    hardware_rounding).
+    ``constants`` is {index: (x, y, z, w)} or a (96, 4) array (all 96 rows). ``outputs``
+    names the output registers wanted, a list or one name (default: every one the program
+    writes); only the instructions and components they depend on are computed. ``n`` is the
+    vertex count when no attribute is per-vertex data (0 gives empty outputs). What the inputs
+    may hold is in this module's docstring; a run that would not fit in memory is refused.
+    ``out={"COL0": array, ...}`` fills the given (n, 4) arrays of the policy dtype in place
+    (see `output_buffers`). Returns {"HPOS": (n, 4) array, ...}. Other keyword options go to
+    the backend (simd: threads, chunk, jit, hardware_rounding).
     """
-    if backend not in BACKEND_NAMES:
+    if not isinstance(backend, str) or backend not in BACKEND_NAMES:
         raise InputError(f"unknown backend {backend!r}; choose one of "
                          + ", ".join(BACKEND_NAMES))
+    if backend == "gl" and numerics == "exact":
+        # GLSL computes in float32: what came back would be float32 values labelled exact.
+        raise InputError("the gl backend computes in float32, so it cannot run numerics "
+                         "'exact' (float64); use spec or fast on gl, or exact on simd or "
+                         "reference")
     out = options.pop("out", None)  # outputs without an array come back in new ones
     check_options(backend, options)
     inputs = prepare(program, attributes, constants, outputs, numerics, n, options)
+    buffers = output_buffers(out, inputs) if out is not None else {}
+    check_memory(memory_needed(inputs, backend, buffers),
+                 f"{inputs.n} vertices on {backend} ({len(inputs.outputs)} outputs, numerics "
+                 f"{inputs.numerics})")
     if out is not None:
-        buffers = output_buffers(out, inputs)
         if backend == "simd":
             inputs.options["out"] = buffers  # written in place by every simd tier
         result = get_executor(backend)(inputs)
@@ -226,9 +393,10 @@ def run_state_program(program: ProgramLike, constants: Any = None,
     if not prog.is_state_program:
         raise InputError("run_state_program() runs vertex state programs (!!VSP1.0); this is "
                          f"a {prog.version.value} program")
-    policy = nm.get(numerics)
+    policy = policy_of(numerics)
     v = fill_attribute(v0, "v[0]")
     if v.shape[0] != 1 or np.ndim(v0) != 1:
         raise InputError("v0 is one vector of 1 to 4 values")
-    return execute_state_program(prog, policy.condition(constants_array(constants)), v,
-                                 numerics)
+    with np.errstate(over="ignore"):  # out-of-range values were refused: none overflows here
+        table = policy.condition(constants_array(constants))
+    return execute_state_program(prog, table, v, numerics)

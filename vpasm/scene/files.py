@@ -2,33 +2,38 @@
 are set, read into a checked `Scene`.
 
 A scene names the program (a path relative to the scene file, or ``builtin:gl_light``), the
-layout its c[] follow (`vpasm.scene.layouts.LAYOUTS`), the mesh and which mesh data feeds which v[]
-register, the camera (look-at with a perspective or orthographic projection; the layout tracks
-the matrices into c[] with TrackMatrixNV semantics), the lights and the material in OpenGL's
-terms or the lecture's k_a, k_d, k_s, I_a, I_l, n_s, optional extra tracked matrices and
-constants, the outputs it consumes (only those are computed) and how to draw it. Several
+layout its c[] follow (`vpasm.scene.layouts.LAYOUTS`), the mesh and which mesh data feeds which
+v[] register, the camera (look-at with a perspective or orthographic projection; the layout
+tracks the matrices into c[] with TrackMatrixNV semantics), the lights and the material in
+OpenGL's terms or the lecture's k_a, k_d, k_s, I_a, I_l, n_s, optional extra tracked matrices
+and constants, the outputs it consumes (only those are computed) and how to draw it. Several
 ``[[objects]]`` may place copies of the mesh with their own modelling transform and shading,
 as the SphereShading demo's glTranslatef calls do; each gets its own tracked matrices.
 
+Reading is in two passes. First one reader per table, each against its declared keys
+(`TABLES`: name, converter, doc, default; `vpasm.scene.tables`), knowing nothing of the other
+tables; then the rules between tables (the lecture's terms against [light] and [material],
+outputs and registers against the program, objects against [mesh]) in a pass of their own.
+
 Every mistake is one `SceneError` naming the file and the key
 (``scene.toml: [light].direction: expected 3 numbers, got 2``); unknown keys are mistakes too.
-See `SCENE_KEYS` for the keys, examples/scenes/*.toml for examples.
+See `TABLES` (or `SCENE_KEYS`, derived from it) for the keys, examples/scenes/*.toml for
+examples.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import difflib
-import math
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Final, NoReturn, Protocol
+from typing import Any, Final, Protocol
 
 import numpy as np
 
 from .._io import shipped
+from ..asm import parse
 from ..asm.analysis import usage
 from ..asm.errors import InputError
 from ..asm.ir import Program
@@ -37,8 +42,27 @@ from ..sim.runtime import attribute_index
 from . import meshes as _meshes
 from .layouts import BUILTIN_PROGRAMS, LAYOUTS, Layout, LayoutContext, LayoutError, tracked
 from .meshes import Mesh
+from .tables import (
+    BOOLEAN,
+    COLOR,
+    STRING,
+    Convert,
+    Key,
+    SceneError,
+    Spec,
+    Table,
+    choice,
+    describe,
+    integer,
+    is_number,
+    number,
+    numbers,
+    table,
+    tables,
+    vec3,
+)
 from .terms import Camera, LectureTerms, Light, LightModel, Material, Vec4
-from .transforms import look_at, ortho, perspective, rotate, scale, translate
+from .transforms import TRANSFORMS, look_at, ortho, perspective, rotate, scale, translate
 
 #: The example scenes (examples/scenes/*.toml; shipped in the package too).
 SCENES: Final = shipped("examples", "scenes")
@@ -46,6 +70,7 @@ SCENES: Final = shipped("examples", "scenes")
 __all__ = [
     "SCENES",
     "SCENE_KEYS",
+    "TABLES",
     "RenderSettings",
     "Scene",
     "SceneCamera",
@@ -60,44 +85,6 @@ __all__ = [
 SHADINGS: Final = ("smooth", "flat", "wire")
 MESH_DATA: Final = ("position", "normal", "color")
 MATRICES: Final = ("modelview", "projection", "modelview_projection", "identity")
-TRANSFORMS: Final = ("identity", "inverse", "transpose", "inverse_transpose")
-
-#: Every key a scene file may hold, per table (for messages and the documentation).
-SCENE_KEYS: Final[dict[str, tuple[str, ...]]] = {
-    "": ("name", "program", "layout", "outputs", "mesh", "attributes", "camera", "light",
-         "lights", "material", "lecture", "light_model", "render", "objects", "track",
-         "constants"),
-    "mesh": ("kind", "depth", "stacks", "slices", "radius", "nx", "ny", "size", "R", "r", "nu",
-             "nv", "path", "normals"),
-    "camera": ("eye", "center", "up", "projection", "fovy", "aspect", "near", "far", "left",
-               "right", "bottom", "top"),
-    "light": ("position", "direction", "space", "ambient", "diffuse", "specular",
-              "attenuation", "spot_direction", "spot_cutoff", "spot_exponent"),
-    "material": ("ambient", "diffuse", "specular", "emission", "shininess"),
-    "lecture": ("k_a", "k_d", "k_s", "I_a", "I_l", "n_s", "ambient", "diffuse", "specular",
-                "attenuation"),
-    "light_model": ("ambient", "local_viewer", "two_sided", "normalize"),
-    "render": ("size", "background", "shading", "provoking_vertex", "cull", "samples"),
-    "objects": ("name", "mesh", "translate", "rotate", "scale", "shading"),
-    "track": ("address", "matrix", "transform"),
-}
-
-_MESH_PARAMS: Final[dict[str, dict[str, tuple[str, float | int]]]] = {
-    # kind -> parameter -> (type, default)
-    "tetra_sphere": {"depth": ("int", 4)},
-    "uv_sphere": {"stacks": ("int", 16), "slices": ("int", 32), "radius": ("float", 1.0)},
-    "grid": {"nx": ("int", 8), "ny": ("int", 8), "size": ("float", 2.0)},
-    "torus": {"R": ("float", 1.0), "r": ("float", 0.25), "nu": ("int", 32), "nv": ("int", 16)},
-    "file": {},
-}
-
-
-class SceneError(InputError):
-    """A mistake in a scene file; ``key`` is the key it is about (``[light].direction``)."""
-
-    def __init__(self, message: str, key: str = "") -> None:
-        self.key = key
-        super().__init__(message)
 
 
 # --------------------------------------------------------------------------------------------
@@ -278,261 +265,285 @@ class VertexErrors(Protocol):
 
 
 # --------------------------------------------------------------------------------------------
-# reading TOML tables with one clear message per mistake
+# the tables and their keys: each key declared once
+# --------------------------------------------------------------------------------------------
+
+#: The largest side of a picture, in pixels, for [render].size and ``vpasm render --size``.
+MAX_PICTURE_SIDE: Final = 4096
+
+_POSITIVE: Final = number(above=0.0)
+_SUBDIVISIONS: Final = integer(1, 4096)
+
+
+def _size(t: Table, k: str, v: Any) -> tuple[int, int]:
+    w, h = numbers(2)(t, k, v)
+    if not all(s.is_integer() and 1 <= s <= MAX_PICTURE_SIDE for s in (w, h)):
+        t.fail(k, f"expected [width, height] in pixels, 1 to {MAX_PICTURE_SIDE}, got "
+               f"{[w, h]}")
+    return int(w), int(h)
+
+
+def _samples(t: Table, k: str, v: Any) -> int:
+    n: int = integer(0, 16)(t, k, v)
+    if n & (n - 1):
+        t.fail(k, f"expected 0 (none) or a power of two, got {n}")
+    return n
+
+
+def _position(t: Table, k: str, v: Any) -> tuple[float, ...]:
+    p: tuple[float, ...] = numbers(4)(t, k, v)
+    if p[3] == 0.0 and not any(p[:3]):
+        t.fail(k, "an infinite light (w = 0) needs a direction, got (0, 0, 0, 0)")
+    return p
+
+
+def _attenuation(t: Table, k: str, v: Any) -> tuple[float, ...]:
+    att: tuple[float, ...] = numbers(3)(t, k, v)
+    if min(att) < 0 or not any(att):
+        t.fail(k, f"expected (constant, linear, quadratic) >= 0, not all zero, got {list(att)}")
+    return att
+
+
+def _cutoff(t: Table, k: str, v: Any) -> float:
+    cutoff: float = number(0.0, 180.0)(t, k, v)
+    if 90.0 < cutoff < 180.0:
+        t.fail(k, f"expected 0 to 90, or 180 for no spotlight, got {cutoff:g}")
+    return cutoff
+
+
+def _rotation(t: Table, k: str, v: Any) -> tuple[float, ...]:
+    rot: tuple[float, ...] = numbers(4)(t, k, v)
+    if not any(rot[1:]):
+        t.fail(k, "expected [angle, x, y, z] with a non-zero axis")
+    return rot
+
+
+def _scale(t: Table, k: str, v: Any) -> tuple[float, ...]:
+    factors: tuple[float, ...] = (number()(t, k, v),) * 3 if is_number(v) else numbers(3)(t, k, v)
+    if not all(factors):
+        t.fail(k, "a zero scale factor makes the modelview singular (no inverse transpose to "
+               "track)")
+    return factors
+
+
+def _gl_name(names: Sequence[str]) -> Convert:
+    """One of ``names``, spelled as is or as the GL enum (``MODELVIEW``, ``GL_INVERSE_NV``)."""
+
+    def convert(t: Table, k: str, v: Any) -> str:
+        canon = v.strip().lower().removeprefix("gl_").removesuffix("_nv") if isinstance(
+            v, str) else None
+        if canon not in names:
+            t.fail(k, f"expected one of {', '.join(names)}, got {describe(v)}")
+        return canon
+
+    return convert
+
+
+def _address(t: Table, k: str, v: Any) -> int:
+    address: int = integer(0, 92)(t, k, v)
+    if address % 4:
+        t.fail(k, f"{address} is not a multiple of 4 (TrackMatrixNV: INVALID_VALUE)")
+    return address
+
+
+def _layout(t: Table, k: str, v: Any) -> Layout:
+    if not isinstance(v, str) or v not in LAYOUTS:
+        t.fail(k, f"unknown layout {v!r}; expected one of " + ", ".join(LAYOUTS))
+    return LAYOUTS[v]
+
+
+def _outputs(t: Table, k: str, v: Any) -> tuple[str, ...]:
+    if not isinstance(v, list) or not v or not all(isinstance(o, str) for o in v):
+        t.fail(k, f"expected a list of output names like [\"HPOS\", \"COL0\"], got {describe(v)}")
+    names = []
+    for o in v:
+        name = o.strip().removeprefix("o[").removesuffix("]").upper()
+        if name not in OUTPUT_INDEX:
+            t.fail(k, f"unknown output {o!r}; outputs are {', '.join(OUTPUT_INDEX)}")
+        names.append(name)
+    return tuple(dict.fromkeys(names))
+
+
+#: Each mesh kind and its parameters with the scene file's defaults.
+MESH_KINDS: Final[dict[str, tuple[Key, ...]]] = {
+    "tetra_sphere": (
+        Key("depth", integer(0, _meshes.MAX_TETRA_DEPTH), "times the tetrahedron is subdivided "
+            "(4^depth * 12 vertices)", 4),),
+    "uv_sphere": (
+        Key("stacks", _SUBDIVISIONS, "bands from pole to pole", 16),
+        Key("slices", _SUBDIVISIONS, "segments around the axis", 32),
+        Key("radius", _POSITIVE, "radius", 1.0)),
+    "grid": (
+        Key("nx", _SUBDIVISIONS, "cells along x", 8),
+        Key("ny", _SUBDIVISIONS, "cells along y", 8),
+        Key("size", _POSITIVE, "side of the square patch of z = 0", 2.0)),
+    "torus": (
+        Key("R", _POSITIVE, "radius of the ring", 1.0),
+        Key("r", _POSITIVE, "radius of the tube (below R)", 0.25),
+        Key("nu", _SUBDIVISIONS, "segments around the ring", 32),
+        Key("nv", _SUBDIVISIONS, "segments around the tube", 16)),
+    "file": (),
+}
+_MESH_PARAMETERS: Final = tuple(k for keys in MESH_KINDS.values() for k in keys)
+
+MESH: Final = Spec((
+    Key("kind", choice(*MESH_KINDS), "what the mesh is", "tetra_sphere"),
+    *_MESH_PARAMETERS,
+    Key("path", STRING, "the OBJ, PLY, STL or OFF file of kind = \"file\", relative to the "
+        "scene file"),
+    Key("normals", choice("smooth", "face"), "vertex normals as made or read, or each "
+        "triangle's own (vertices not shared)", "smooth"),
+))
+
+CAMERA: Final = Spec((
+    Key("eye", vec3(), "where the eye is (gluLookAt)"),
+    Key("center", vec3(), "the point looked at"),
+    Key("up", vec3(nonzero=True), "the up direction"),
+    Key("projection", choice("perspective", "ortho"), "gluPerspective or glOrtho"),
+    Key("fovy", number(above=0.0, hi=179.9), "vertical field of view in degrees (perspective)"),
+    Key("aspect", _POSITIVE, "width over height (default: the picture's)"),
+    Key("near", number(), "near plane distance (ortho default -10)"),
+    Key("far", number(), "far plane distance (ortho default 10)"),
+    Key("left", number(), "left clipping plane (ortho; with right)"),
+    Key("right", number(), "right clipping plane (ortho; with left)"),
+    Key("bottom", number(), "bottom clipping plane (ortho)"),
+    Key("top", number(), "top clipping plane (ortho)"),
+))
+_ORTHO_DEPTH: Final = {"near": -10.0, "far": 10.0}  # an ortho camera's default depth range
+
+LIGHT: Final = Spec((
+    Key("position", _position, "homogeneous position (x, y, z, w); w = 0: infinite"),
+    Key("direction", vec3(nonzero=True), "direction towards an infinite light (x, y, z)"),
+    Key("space", choice("eye", "world"), "eye space as given, or world space (transformed "
+        "by the view, as glLight after gluLookAt)"),
+    Key("ambient", COLOR, "the light's ambient colour"),
+    Key("diffuse", COLOR, "the light's diffuse colour"),
+    Key("specular", COLOR, "the light's specular colour"),
+    Key("attenuation", _attenuation, "(constant, linear, quadratic): 1 / (a + b d + c d^2)"),
+    Key("spot_direction", vec3(nonzero=True), "the spotlight's axis"),
+    Key("spot_cutoff", _cutoff, "the spotlight's half angle in degrees, 0 to 90; 180: none"),
+    Key("spot_exponent", number(0.0, 128.0), "the spotlight's falloff, 0 to 128"),
+))
+
+MATERIAL: Final = Spec((
+    Key("ambient", COLOR, "ambient reflectance"),
+    Key("diffuse", COLOR, "diffuse reflectance (its alpha is the lit colour's)"),
+    Key("specular", COLOR, "specular reflectance"),
+    Key("emission", COLOR, "emitted colour"),
+    Key("shininess", number(0.0, 128.0), "specular exponent, 0 to 128"),
+))
+
+LECTURE: Final = Spec((
+    Key("k_a", number(lo=0.0), "the material's ambient coefficient"),
+    Key("k_d", number(lo=0.0), "the material's diffuse coefficient"),
+    Key("k_s", number(lo=0.0), "the material's specular coefficient"),
+    Key("I_a", number(lo=0.0), "the ambient light's intensity"),
+    Key("I_l", number(lo=0.0), "the light's intensity"),
+    Key("n_s", number(0.0, 128.0), "the specular exponent, 0 to 128"),
+    Key("ambient", BOOLEAN, "the applet's 'enable ambient'"),
+    Key("diffuse", BOOLEAN, "the applet's 'enable diffuse'"),
+    Key("specular", BOOLEAN, "the applet's 'enable specular'"),
+    Key("attenuation", BOOLEAN, "1/d^2 light attenuation (a point light)"),
+))
+
+LIGHT_MODEL: Final = Spec((
+    Key("ambient", COLOR, "the global ambient light"),
+    Key("local_viewer", BOOLEAN, "specular highlights seen from the eye, not from +z"),
+    Key("two_sided", BOOLEAN, "back faces lit with the normal reversed (o[BFC0])"),
+    Key("normalize", BOOLEAN, "normals renormalised after the transform (GL_NORMALIZE)"),
+))
+
+RENDER: Final = Spec((
+    Key("size", _size, "[width, height] in pixels"),
+    Key("background", COLOR, "the clear colour"),
+    Key("shading", choice(*SHADINGS), "every object's default shading"),
+    Key("provoking_vertex", choice("last", "first"), "whose colour a flat triangle takes"),
+    Key("cull", choice("none", "back", "front"), "which faces are not drawn"),
+    Key("samples", _samples, "multisampling: 0 (none) or a power of two up to 16"),
+))
+
+OBJECT: Final = Spec((
+    Key("name", STRING, "what messages call it (default: object N)"),
+    Key("mesh", table(MESH), "its own mesh (default: the scene's [mesh])"),
+    Key("translate", numbers(3), "glTranslatef(x, y, z)"),
+    Key("rotate", _rotation, "glRotatef(angle, x, y, z), after the translation"),
+    Key("scale", _scale, "glScalef: one factor or (x, y, z), after the rotation"),
+    Key("shading", choice(*SHADINGS), "smooth, flat or wire (default: [render].shading)"),
+))
+
+TRACK: Final = Spec((
+    Key("address", _address, "the first of its four registers c[address]",
+        missing="the first register c[address], a multiple of 4"),
+    Key("matrix", _gl_name(MATRICES), "the matrix tracked",
+        missing=f"the matrix tracked, one of {', '.join(MATRICES)}"),
+    Key("transform", _gl_name(TRANSFORMS), "how it is transformed", "identity"),
+))
+
+TOP: Final = Spec((
+    Key("name", STRING, "the scene's title (default: the file name)"),
+    Key("program", STRING, "the vertex program", missing="the vertex program's path, relative "
+        f"to the scene file, or builtin:{'|'.join(BUILTIN_PROGRAMS)}"),
+    Key("layout", _layout, "how the program reads c[]",
+        missing=f"how the program reads c[]; one of {', '.join(LAYOUTS)}"),
+    Key("outputs", _outputs, "the outputs the scene consumes (only those are computed)"),
+    Key("mesh", table(MESH), "the mesh"),
+    Key("attributes", table(None), "v[] name = mesh data (position, normal, color) or 1 to 4 "
+        "numbers"),
+    Key("camera", table(CAMERA), "the viewpoint"),
+    Key("light", table(LIGHT), "the light"),
+    Key("lights", tables(LIGHT), "several lights"),
+    Key("material", table(MATERIAL), "the material in OpenGL's terms"),
+    Key("lecture", table(LECTURE), "the light and material in the lecture applet's terms"),
+    Key("light_model", table(LIGHT_MODEL), "glLightModel"),
+    Key("render", table(RENDER), "how the picture is drawn"),
+    Key("objects", tables(OBJECT), "placed copies of the mesh"),
+    Key("track", tables(TRACK), "more tracked matrices (TrackMatrixNV)"),
+    Key("constants", table(None), "\"c[N]\" = 1 to 4 numbers"),
+))
+
+#: Every table of a scene file and its keys ("" is the top level; "objects", "track" and
+#: "lights" are arrays of tables).
+TABLES: Final[dict[str, Spec]] = {
+    "": TOP, "mesh": MESH, "camera": CAMERA, "light": LIGHT, "material": MATERIAL,
+    "lecture": LECTURE, "light_model": LIGHT_MODEL, "render": RENDER, "objects": OBJECT,
+    "track": TRACK,
+}
+
+#: Every key a scene file may hold, per table (for messages and the documentation).
+SCENE_KEYS: Final[dict[str, tuple[str, ...]]] = {n: spec.names for n, spec in TABLES.items()}
+
+
+# --------------------------------------------------------------------------------------------
+# pass 1: one reader per table, each on its own
 # --------------------------------------------------------------------------------------------
 
 
-def _is_number(v: object) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _describe(v: object) -> str:
-    if isinstance(v, bool):
-        return f"a boolean ({str(v).lower()})"
-    if isinstance(v, str):
-        return f"a string ({v!r})"
-    if isinstance(v, dict):
-        return "a table"
-    if isinstance(v, list):
-        return f"a list of {len(v)}"
-    return f"{type(v).__name__} {v!r}"
-
-
-class _Table:
-    """One TOML table being read: every accessor checks its value's type and range and names
-    the key in its message; `finish` rejects the keys nobody asked for."""
-
-    def __init__(self, file: str, data: object, where: str, known: Sequence[str]) -> None:
-        self.file = file
-        self.where = where
-        self.known = tuple(known)
-        if not isinstance(data, dict):
-            raise SceneError(f"{file}: {where or 'scene'}: expected a table, got "
-                             f"{_describe(data)}", where)
-        self.data: dict[str, Any] = data
-        self.used: set[str] = set()
-
-    def key(self, k: str) -> str:
-        return f"{self.where}.{k}" if self.where else k
-
-    def fail(self, k: str | None, message: str) -> NoReturn:
-        key = self.key(k) if k else self.where
-        raise SceneError(f"{self.file}: {key}: {message}", key)
-
-    def has(self, k: str) -> bool:
-        return k in self.data
-
-    def raw(self, k: str) -> Any:
-        self.used.add(k)
-        return self.data.get(k)
-
-    def number(self, k: str, default: float, *, lo: float | None = None,
-               hi: float | None = None, above: float | None = None) -> float:
-        if k not in self.data:
-            return default
-        v = self.raw(k)
-        if not _is_number(v):
-            self.fail(k, f"expected a number, got {_describe(v)}")
-        v = float(v)
-        if not math.isfinite(v):
-            self.fail(k, f"expected a finite number, got {v}")
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            span = (f"{lo:g} to {hi:g}" if lo is not None and hi is not None else
-                    f">= {lo:g}" if lo is not None else f"<= {hi:g}")
-            self.fail(k, f"expected a number {span}, got {v:g}")
-        if above is not None and v <= above:
-            self.fail(k, f"expected a number > {above:g}, got {v:g}")
-        return v
-
-    def integer(self, k: str, default: int, lo: int, hi: int) -> int:
-        if k not in self.data:
-            return default
-        v = self.raw(k)
-        if isinstance(v, bool) or not isinstance(v, int):
-            self.fail(k, f"expected an integer, got {_describe(v)}")
-        if not lo <= v <= hi:
-            self.fail(k, f"expected an integer from {lo} to {hi}, got {v}")
-        return int(v)
-
-    def boolean(self, k: str, default: bool) -> bool:
-        if k not in self.data:
-            return default
-        v = self.raw(k)
-        if not isinstance(v, bool):
-            self.fail(k, f"expected true or false, got {_describe(v)}")
-        return v
-
-    def choice(self, k: str, default: str, choices: Sequence[str]) -> str:
-        if k not in self.data:
-            return default
-        v = self.raw(k)
-        if not isinstance(v, str):
-            self.fail(k, f"expected one of {', '.join(choices)}, got {_describe(v)}")
-        if v not in choices:
-            self.fail(k, f"unknown value {v!r}; expected one of {', '.join(choices)}")
-        return v
-
-    def string(self, k: str) -> str | None:
-        if k not in self.data:
-            return None
-        v = self.raw(k)
-        if not isinstance(v, str) or not v.strip():
-            self.fail(k, f"expected a non-empty string, got {_describe(v)}")
-        return v
-
-    def numbers(self, k: str, count: int | Sequence[int]) -> tuple[float, ...] | None:
-        """A list of ``count`` finite numbers (one of several counts, if a sequence)."""
-        if k not in self.data:
-            return None
-        counts = (count,) if isinstance(count, int) else tuple(count)
-        contiguous = len(counts) > 2 and counts == tuple(range(counts[0], counts[-1] + 1))
-        want = (f"{counts[0]} to {counts[-1]}" if contiguous else
-                " or ".join(str(c) for c in counts))
-        v = self.raw(k)
-        if _is_number(v) and 1 in counts:
-            v = [v]
-        if not isinstance(v, list):
-            self.fail(k, f"expected {want} numbers, got {_describe(v)}")
-        if len(v) not in counts:
-            self.fail(k, f"expected {want} numbers, got {len(v)}")
-        for i, x in enumerate(v):
-            if not _is_number(x) or not math.isfinite(float(x)):
-                self.fail(k, f"expected {want} numbers; element {i + 1} is {_describe(x)}")
-        return tuple(float(x) for x in v)
-
-    def vec3(self, k: str, default: tuple[float, float, float], nonzero: bool = False
-             ) -> tuple[float, float, float]:
-        v = self.numbers(k, 3)
-        if v is None:
-            return default
-        if nonzero and not any(v):
-            self.fail(k, "expected a direction, got the zero vector")
-        return (v[0], v[1], v[2])
-
-    def color(self, k: str, default: Vec4) -> Vec4:
-        """A colour: one number (grey), RGB (alpha 1) or RGBA."""
-        if k not in self.data:
-            return default
-        v = self.data[k]
-        if _is_number(v):
-            g = self.number(k, 0.0)
-            return (g, g, g, 1.0)
-        c = self.numbers(k, (3, 4))
-        assert c is not None
-        return (c[0], c[1], c[2], c[3] if len(c) == 4 else 1.0)
-
-    def table(self, k: str, known: Sequence[str], where: str | None = None) -> _Table | None:
-        if k not in self.data:
-            return None
-        v = self.raw(k)
-        if not isinstance(v, dict):
-            self.fail(k, f"expected a table, got {_describe(v)}")
-        return _Table(self.file, v, where or f"[{self.key(k)}]", known)
-
-    def tables(self, k: str, known: Sequence[str]) -> list[_Table]:
-        if k not in self.data:
-            return []
-        v = self.raw(k)
-        if isinstance(v, dict):
-            v = [v]
-        if not isinstance(v, list) or not all(isinstance(t, dict) for t in v):
-            self.fail(k, f"expected [[{k}]] tables, got {_describe(v)}")
-        return [_Table(self.file, t, f"[[{self.key(k)}]][{i + 1}]", known)
-                for i, t in enumerate(v)]
-
-    def finish(self) -> None:
-        for k in self.data:
-            if k not in self.used:
-                close = difflib.get_close_matches(k, self.known, n=1)
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
-                self.fail(k, f"unknown key{hint}; expected one of {', '.join(self.known)}")
-
-
-# --------------------------------------------------------------------------------------------
-# the pieces of a scene
-# --------------------------------------------------------------------------------------------
-
-
-def _read_mesh(t: _Table, base: Path) -> tuple[Mesh, np.ndarray | None]:
-    kind = t.choice("kind", "tetra_sphere", tuple(_MESH_PARAMS))
-    params = _MESH_PARAMS[kind]
-    for k in t.data:
-        if k in SCENE_KEYS["mesh"] and k not in params and k not in ("kind", "normals", "path"):
-            t.fail(k, f"not a parameter of mesh kind {kind!r}"
-                   + (f" (its parameters: {', '.join(params)})" if params else ""))
-    if kind != "file" and t.has("path"):
-        t.fail("path", f"only for kind = \"file\", not {kind!r}")
-    normals = t.choice("normals", "smooth", ("smooth", "face"))
-    colors: np.ndarray | None = None
-    if kind == "file":
-        path = t.string("path")
-        if path is None:
-            t.fail(None, "kind = \"file\" needs path = \"mesh.obj\" (OBJ, PLY, STL, OFF)")
-        mesh, colors = _load_mesh_file(base / path, t, path)
-    else:
-        args: dict[str, float | int] = {}
-        for name, (typ, default) in params.items():
-            if typ == "int":
-                hi = _meshes.MAX_TETRA_DEPTH if kind == "tetra_sphere" else 4096
-                lo = 0 if kind == "tetra_sphere" else 1
-                args[name] = t.integer(name, int(default), lo, hi)
-            else:
-                args[name] = t.number(name, float(default), above=0.0)
-        try:
-            mesh = getattr(_meshes, kind)(**args)
-        except (TypeError, ValueError) as exc:
-            t.fail(None, str(exc))
-    t.finish()
-    if normals == "face":
-        if colors is not None:
-            colors = colors[mesh.indices.reshape(-1)]
-        mesh = _meshes.flat(mesh)
-    return mesh, colors
-
-
-def _load_mesh_file(path: Path, t: _Table, given: str) -> tuple[Mesh, np.ndarray | None]:
-    """An OBJ/PLY/STL/OFF file through trimesh: its vertices, triangles, vertex normals (from
-    the file, else area-weighted face normals) and vertex colours if it has them."""
-    if not path.is_file():
-        t.fail("path", f"no such file {given!r} (looked for {path})")
+def _read_program(top: Table, spec: str, base: Path) -> tuple[Program, str]:
+    if spec.startswith("builtin:"):
+        name = spec.removeprefix("builtin:")
+        if name not in BUILTIN_PROGRAMS:
+            top.fail("program", f"no built-in program {name!r}; built-ins: "
+                     + ", ".join(BUILTIN_PROGRAMS))
+        return parse(BUILTIN_PROGRAMS[name], spec), spec
+    path = base / spec
     try:
-        import trimesh
-    except ImportError:  # pragma: no cover - trimesh is a dependency
-        t.fail("path", "reading mesh files needs the trimesh package (pip install trimesh)")
+        data = path.read_bytes()
+    except OSError as exc:
+        top.fail("program", f"cannot read {spec!r} ({exc.strerror or exc}; looked for {path})")
     try:
-        loaded = trimesh.load(str(path), force="mesh", process=False)
-    except Exception as exc:  # trimesh raises many kinds of errors for a bad file
-        t.fail("path", f"cannot read {given!r} as a mesh: {exc}")
-    faces = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))))
-    if faces.size == 0:
-        t.fail("path", f"{given!r} holds no triangles")
-    positions = np.asarray(loaded.vertices, dtype=np.float32)  # type: ignore[attr-defined]
-    normals = np.asarray(loaded.vertex_normals, dtype=np.float32)  # type: ignore[attr-defined]
-    colors = None
-    visual = getattr(loaded, "visual", None)
-    if visual is not None and getattr(visual, "kind", None) == "vertex":
-        colors = np.asarray(visual.vertex_colors, dtype=np.float64)[:, :4] / 255.0
-    try:
-        return Mesh(positions, normals, faces.astype(np.int32), path.name), colors
-    except ValueError as exc:
-        t.fail("path", f"{given!r}: {exc}")
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        text = data.decode("latin-1")
+    return parse(text, spec), spec
 
 
-def _read_camera(t: _Table | None) -> SceneCamera:
-    if t is None:
-        return SceneCamera()
-    kind = t.choice("projection", "perspective", ("perspective", "ortho"))
-    cam = SceneCamera(
-        eye=t.vec3("eye", SceneCamera.eye), center=t.vec3("center", SceneCamera.center),
-        up=t.vec3("up", SceneCamera.up, nonzero=True), projection=kind,
-        fovy=t.number("fovy", 45.0, above=0.0, hi=179.9),
-        aspect=t.number("aspect", 1.0, above=0.0) if t.has("aspect") else None,
-        near=t.number("near", 0.5 if kind == "perspective" else -10.0),
-        far=t.number("far", 20.0 if kind == "perspective" else 10.0),
-        left=t.number("left", 0.0) if t.has("left") else None,
-        right=t.number("right", 0.0) if t.has("right") else None,
-        bottom=t.number("bottom", -1.0), top=t.number("top", 1.0))
-    if kind == "perspective":
+def _read_camera(t: Table) -> SceneCamera:
+    given = t.read(CAMERA.keys)
+    ortho = given.get("projection") == "ortho"
+    if ortho:
+        given = {**_ORTHO_DEPTH, **given}
+    cam = SceneCamera(**given)
+    if not ortho:
         for k in ("left", "right", "bottom", "top"):
             if t.has(k):
                 t.fail(k, "only for projection = \"ortho\" (a perspective camera takes fovy)")
@@ -552,7 +563,6 @@ def _read_camera(t: _Table | None) -> SceneCamera:
             t.fail("top", "bottom and top must differ")
     if cam.near == cam.far:
         t.fail("far", "near and far must differ")
-    t.finish()
     try:
         cam.view()
     except ValueError as exc:
@@ -564,347 +574,305 @@ def _read_camera(t: _Table | None) -> SceneCamera:
     return cam
 
 
-def _read_light(t: _Table, view: np.ndarray, lecture: bool) -> Light:
+def _read_light(t: Table) -> tuple[Light, str]:
+    """The light as given and the space it is given in (``eye`` or ``world``)."""
     if t.has("position") and t.has("direction"):
         t.fail("direction", "give position (x, y, z, w) or direction (x, y, z), not both")
-    space = t.choice("space", "eye", ("eye", "world"))
-    position: tuple[float, ...]
-    if t.has("direction"):
-        position = (*t.vec3("direction", (0.0, 0.0, 1.0), nonzero=True), 0.0)
+    given = t.read(LIGHT.keys)
+    space = given.pop("space", "eye")
+    if "direction" in given:
+        given["position"] = (*given.pop("direction"), 0.0)
+    return Light(**given), space
+
+
+def _read_mesh(t: Table, base: Path) -> tuple[Mesh, np.ndarray | None]:
+    """The mesh and its per-vertex RGBA colours (a mesh file's, if it has them)."""
+    kind = t.get(MESH["kind"])
+    params = MESH_KINDS[kind]
+    own = [k.name for k in params]
+    for key in _MESH_PARAMETERS:
+        if t.has(key.name) and key.name not in own:
+            t.fail(key.name, f"not a parameter of mesh kind {kind!r}"
+                   + (f" (its parameters: {', '.join(own)})" if own else ""))
+    if kind != "file" and t.has("path"):
+        t.fail("path", f"only for kind = \"file\", not {kind!r}")
+    normals = t.get(MESH["normals"])
+    colors: np.ndarray | None = None
+    if kind == "file":
+        if not t.has("path"):
+            t.fail(None, "kind = \"file\" needs path = \"mesh.obj\" (OBJ, PLY, STL, OFF)")
+        mesh, colors = _read_mesh_file(t, base, t.get(MESH["path"]))
     else:
-        p = t.numbers("position", 4)
-        position = p if p is not None else Light.position
-        if position[3] == 0.0 and not any(position[:3]):
-            t.fail("position", "an infinite light (w = 0) needs a direction, got (0, 0, 0, 0)")
-    spot_dir = t.vec3("spot_direction", Light.spot_direction, nonzero=True)
-    if space == "world":  # glLight after gluLookAt: transformed by the viewing matrix
-        position = tuple((view @ np.asarray(position)).tolist())
-        spot_dir = tuple((view[:3, :3] @ np.asarray(spot_dir)).tolist())  # type: ignore[assignment]
-    if lecture:
-        for k in ("ambient", "diffuse", "specular"):
-            if t.has(k):
-                t.fail(k, "set by [lecture] (I_l is the light's intensity); remove one of them")
-    att = t.numbers("attenuation", 3)
-    if att is not None:
-        if min(att) < 0 or not any(att):
-            t.fail("attenuation", "expected (constant, linear, quadratic) >= 0, not all zero, "
-                   f"got {list(att)}")
-    cutoff = t.number("spot_cutoff", 180.0, lo=0.0, hi=180.0)
-    if 90.0 < cutoff < 180.0:
-        t.fail("spot_cutoff", f"expected 0 to 90, or 180 for no spotlight, got {cutoff:g}")
-    light = Light(
-        position=(position[0], position[1], position[2], position[3]),
-        ambient=t.color("ambient", Light.ambient), diffuse=t.color("diffuse", Light.diffuse),
-        specular=t.color("specular", Light.specular),
-        attenuation=(att[0], att[1], att[2]) if att else Light.attenuation,
-        spot_direction=spot_dir, spot_cutoff=cutoff,
-        spot_exponent=t.number("spot_exponent", 0.0, lo=0.0, hi=128.0))
-    t.finish()
-    return light
+        try:
+            mesh = getattr(_meshes, kind)(**t.read(params))
+        except (TypeError, ValueError) as exc:
+            t.fail(None, str(exc))
+    if normals == "face":
+        if colors is not None:
+            colors = colors[mesh.indices.reshape(-1)]
+        mesh = _meshes.flat(mesh)
+    return mesh, colors
 
 
-def _read_objects(top: _Table, mesh_table: _Table | None, base: Path, shading: str
-                  ) -> tuple[SceneObject, ...]:
-    default_mesh: tuple[Mesh, np.ndarray | None] | None = None
-
-    def shared_mesh() -> tuple[Mesh, np.ndarray | None]:
-        nonlocal default_mesh
-        if default_mesh is None:
-            table = mesh_table or _Table(top.file, {}, "[mesh]", SCENE_KEYS["mesh"])
-            default_mesh = _read_mesh(table, base)
-        return default_mesh
-
-    entries = top.tables("objects", SCENE_KEYS["objects"])
-    if not entries:
-        mesh, colors = shared_mesh()
-        return (SceneObject(mesh.name, mesh, np.identity(4), shading, colors),)
-    objects = []
-    for i, t in enumerate(entries):
-        inline = t.table("mesh", SCENE_KEYS["mesh"], f"{t.where}.mesh")
-        mesh, colors = _read_mesh(inline, base) if inline is not None else shared_mesh()
-        model = np.identity(4)
-        tr = t.numbers("translate", 3)
-        if tr is not None:
-            model = model @ translate(tr)
-        rot = t.numbers("rotate", 4)
-        if rot is not None:
-            if not any(rot[1:]):
-                t.fail("rotate", "expected [angle, x, y, z] with a non-zero axis")
-            model = model @ rotate(rot[0], rot[1:])
-        if t.has("scale"):
-            raw = t.data["scale"]
-            sc = (t.number("scale", 1.0),) * 3 if _is_number(raw) else t.numbers("scale", 3)
-            assert sc is not None
-            if not all(sc):
-                t.fail("scale", "a zero scale factor makes the modelview singular (no inverse "
-                       "transpose to track)")
-            model = model @ scale(sc)
-        name = t.string("name") or f"object {i + 1}"
-        objects.append(SceneObject(name, mesh, model, t.choice("shading", shading, SHADINGS),
-                                   colors))
-        t.finish()
-    if mesh_table is not None and default_mesh is None:
-        mesh_table.fail(None, "every [[objects]] has its own mesh; this table is not used")
-    return tuple(objects)
+def _read_mesh_file(t: Table, base: Path, given: str) -> tuple[Mesh, np.ndarray | None]:
+    path = base / given
+    if not path.exists():
+        t.fail("path", f"no such file {given!r} (looked for {path})")
+    try:
+        return _meshes.read_mesh_file(path, repr(given))
+    except _meshes.MeshFileError as exc:
+        t.fail("path", str(exc))
 
 
-def _attribute_sources(t: _Table | None, layout: Layout) -> dict[int, str | tuple[float, ...]]:
+@dataclass(frozen=True)
+class _Placement:
+    """One [[objects]] entry as read: what it leaves out comes from other tables."""
+
+    name: str | None
+    mesh: tuple[Mesh, np.ndarray | None] | None
+    model: np.ndarray
+    shading: str | None
+
+
+def _read_object(t: Table, base: Path) -> _Placement:
+    given = t.read(OBJECT.keys)
+    mesh = _read_mesh(given["mesh"], base) if "mesh" in given else None
+    model = np.identity(4)
+    if "translate" in given:
+        model = model @ translate(given["translate"])
+    if "rotate" in given:
+        model = model @ rotate(given["rotate"][0], given["rotate"][1:])
+    if "scale" in given:
+        model = model @ scale(given["scale"])
+    return _Placement(given.get("name"), mesh, model, given.get("shading"))
+
+
+_CONSTANT_VALUE: Final = numbers(1, 2, 3, 4)
+
+
+def _read_attributes(t: Table) -> dict[int, str | tuple[float, ...]]:
     out: dict[int, str | tuple[float, ...]] = {}
-    items: dict[str, Any] = dict(layout.attributes)
-    if t is not None:
-        items.update(t.data)
-        t.used.update(t.data)
-    for name, source in items.items():
+    for name, source in t.data.items():
         try:
             index = attribute_index(name)
         except InputError as exc:
-            raise SceneError(f"{t.file if t else ''}: [attributes].{name}: {exc}",
-                             f"[attributes].{name}") from None
+            t.fail(name, str(exc))
         if isinstance(source, str):
             if source not in MESH_DATA:
-                assert t is not None
                 t.fail(name, f"unknown mesh data {source!r}; expected one of "
                        f"{', '.join(MESH_DATA)} or 1 to 4 numbers (a constant value)")
             out[index] = source
         else:
-            assert t is not None
-            value = t.numbers(name, (1, 2, 3, 4))
-            assert value is not None
-            out[index] = value
+            out[index] = _CONSTANT_VALUE(t, name, source)
     return out
 
 
-# --------------------------------------------------------------------------------------------
-# the scene file
-# --------------------------------------------------------------------------------------------
-
-
-def _read_program(top: _Table, base: Path) -> tuple[Program, str]:
-    from ..asm import parse
-
-    spec = top.string("program")
-    if spec is None:
-        top.fail("program", "missing: the vertex program's path, relative to the scene file, "
-                 f"or builtin:{'|'.join(BUILTIN_PROGRAMS)}")
-    if spec.startswith("builtin:"):
-        name = spec.removeprefix("builtin:")
-        if name not in BUILTIN_PROGRAMS:
-            top.fail("program", f"no built-in program {name!r}; built-ins: "
-                     + ", ".join(BUILTIN_PROGRAMS))
-        return parse(BUILTIN_PROGRAMS[name], spec), spec
-    path = base / spec
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        top.fail("program", f"cannot read {spec!r} ({exc.strerror or exc}; looked for {path})")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        text = data.decode("latin-1")
-    return parse(text, spec), spec
-
-
-def _read_constants(t: _Table | None, tracked_regs: set[int]) -> dict[int, tuple[float, ...]]:
-    out: dict[int, tuple[float, ...]] = {}
-    if t is None:
-        return out
-    for k in list(t.data):
-        text = k.strip()
-        inner = text[2:-1] if text.startswith("c[") and text.endswith("]") else text
-        if not inner.strip().isdigit() or not 0 <= int(inner) <= 95:
-            t.fail(k, "expected a register c[0] to c[95] (write \"c[40]\" = [x, y, z, w])")
-        index = int(inner)
-        if index in tracked_regs:
-            t.fail(k, f"c[{index}] is tracking a matrix: TrackMatrixNV forbids changing it "
-                   "(INVALID_OPERATION)")
-        value = t.numbers(k, (1, 2, 3, 4))
-        assert value is not None
-        out[index] = value
-    return out
-
-
-def _read_tracks(top: _Table) -> tuple[tuple[int, str, str], ...]:
-    def canon(v: str) -> str:
-        return v.strip().lower().removeprefix("gl_").removesuffix("_nv")
-
+def _read_constants(t: Table) -> list[tuple[str, int, tuple[float, ...]]]:
+    """(key, register, value) per entry of [constants]."""
     out = []
-    for t in top.tables("track", SCENE_KEYS["track"]):
-        if not t.has("address"):
-            t.fail("address", "missing: the first register c[address], a multiple of 4")
-        address = t.integer("address", 0, 0, 92)
-        if address % 4:
-            t.fail("address", f"{address} is not a multiple of 4 (TrackMatrixNV: INVALID_VALUE)")
-        matrix = t.raw("matrix")
-        if not isinstance(matrix, str) or canon(matrix) not in MATRICES:
-            t.fail("matrix", f"expected one of {', '.join(MATRICES)}, got {_describe(matrix)}")
-        transform = t.raw("transform") if t.has("transform") else "identity"
-        if not isinstance(transform, str) or canon(transform) not in TRANSFORMS:
-            t.fail("transform", f"expected one of {', '.join(TRANSFORMS)}, got "
-                   f"{_describe(transform)}")
-        t.finish()
-        out.append((address, canon(matrix), canon(transform)))
-    return tuple(out)
+    for k, v in t.data.items():
+        text = k.strip()
+        inner = (text[2:-1] if text.startswith("c[") and text.endswith("]") else text).strip()
+        # ASCII digits only: str.isdigit() also takes other scripts' digits ("c[٠]").
+        if not (inner.isascii() and inner.isdigit()) or not 0 <= int(inner) <= 95:
+            t.fail(k, "expected a register c[0] to c[95] (write \"c[40]\" = [x, y, z, w])")
+        out.append((k, int(inner), _CONSTANT_VALUE(t, k, v)))
+    return out
+
+
+def _read_track(t: Table) -> tuple[int, str, str]:
+    given = t.read(TRACK.keys)
+    return given["address"], given["matrix"], given["transform"]
+
+
+@dataclass(frozen=True)
+class _Read:
+    """Pass 1's result: every table read on its own, and the tables (for pass 2's messages)."""
+
+    top: Table
+    given: dict[str, Any]  # the top level's checked values and sub-tables
+    program: Program
+    program_name: str
+    layout: Layout
+    render: RenderSettings
+    camera: SceneCamera
+    lecture: LectureTerms | None
+    light_tables: tuple[Table, ...]
+    lights: tuple[tuple[Light, str], ...]
+    material: Material
+    light_model: LightModel
+    mesh: tuple[Mesh, np.ndarray | None] | None
+    objects: tuple[_Placement, ...]
+    attributes: dict[int, str | tuple[float, ...]]
+    tracks: tuple[tuple[int, str, str], ...]
+    constants: tuple[tuple[str, int, tuple[float, ...]], ...]
+
+
+def _read_tables(top: Table, base: Path) -> _Read:
+    # The program first: a scene is about it, and what else is wrong may follow from it.
+    program, program_name = _read_program(top, top.get(TOP["program"]), base)
+    given = top.read(TOP.keys)
+    render = RenderSettings(**given["render"].read(RENDER.keys)) if "render" in given \
+        else RenderSettings()
+    camera = _read_camera(given.get("camera") or Table(top.file, {}, "[camera]", CAMERA))
+    lecture = LectureTerms(**given["lecture"].read(LECTURE.keys)) if "lecture" in given \
+        else None
+    light_tables = (*([given["light"]] if "light" in given else ()), *given.get("lights", ()))
+    material = Material(**given["material"].read(MATERIAL.keys)) if "material" in given \
+        else Material()
+    light_model = LightModel(**given["light_model"].read(LIGHT_MODEL.keys)) \
+        if "light_model" in given else LightModel()
+    return _Read(
+        top=top, given=given, program=program, program_name=program_name,
+        layout=given["layout"], render=render, camera=camera, lecture=lecture,
+        light_tables=light_tables, lights=tuple(_read_light(t) for t in light_tables),
+        material=material, light_model=light_model,
+        mesh=_read_mesh(given["mesh"], base) if "mesh" in given else None,
+        objects=tuple(_read_object(t, base) for t in given.get("objects", ())),
+        attributes=_read_attributes(given["attributes"]) if "attributes" in given else {},
+        tracks=tuple(_read_track(t) for t in given.get("track", ())),
+        constants=tuple(_read_constants(given["constants"])) if "constants" in given else ())
+
+
+# --------------------------------------------------------------------------------------------
+# pass 2: the rules between tables
+# --------------------------------------------------------------------------------------------
+
+
+def _lighting(r: _Read) -> tuple[tuple[Light, ...], Material, LightModel]:
+    """The eye-space lights, the material and the light model, with [lecture]'s terms in
+    OpenGL's where it is given (it then owns the light's colours and the material)."""
+    if "light" in r.given and "lights" in r.given:
+        r.top.fail("lights", "give either one [light] or several [[lights]], not both")
+    view = r.camera.view()
+    lights = [Light()]  # none given: OpenGL's GL_LIGHT0, white, infinite, towards +z
+    if r.lights:
+        lights = [dataclasses.replace(  # glLight after gluLookAt: transformed by the view
+            light, position=tuple((view @ np.asarray(light.position)).tolist()),
+            spot_direction=tuple((view[:3, :3] @ np.asarray(light.spot_direction)).tolist()))
+            if space == "world" else light for light, space in r.lights]
+    if r.lecture is None:
+        return tuple(lights), r.material, r.light_model
+    lecture_t: Table = r.given["lecture"]
+    if "material" in r.given:
+        r.top.fail("material", "[lecture] sets the material (k_a, k_d, k_s, n_s); give one of "
+                   "[lecture] and [material]")
+    for t in r.light_tables:
+        for k in ("ambient", "diffuse", "specular"):
+            if t.has(k):
+                t.fail(k, "set by [lecture] (I_l is the light's intensity); remove one of them")
+    model_t = r.given.get("light_model")
+    if model_t is not None and model_t.has("ambient"):
+        model_t.fail("ambient", "set by [lecture] (I_a); remove one of them")
+    if len(lights) != 1:
+        r.top.fail("lights", "[lecture] describes one light; give one [light]")
+    if r.lecture.attenuation and lights[0].infinite:
+        lecture_t.fail("attenuation", "attenuation = true (1/d^2) needs a point light: give "
+                       "[light].position with w = 1")
+    if r.lecture.attenuation and r.light_tables and r.light_tables[0].has("attenuation"):
+        r.light_tables[0].fail("attenuation", "set by [lecture].attenuation; remove one")
+    light, material, model = r.lecture.apply(lights[0])
+    return (light,), material, dataclasses.replace(r.light_model, ambient=model.ambient)
+
+
+def _objects(r: _Read) -> tuple[SceneObject, ...]:
+    """Each [[objects]] entry with the scene's [mesh] and [render].shading where it has none
+    of its own; no [[objects]]: the mesh once, unmoved."""
+    shared = r.mesh
+    if r.mesh is not None and r.objects and all(p.mesh is not None for p in r.objects):
+        r.given["mesh"].fail(None, "every [[objects]] has its own mesh; this table is not used")
+    if shared is None and (not r.objects or any(p.mesh is None for p in r.objects)):
+        shared = _read_mesh(Table(r.top.file, {}, "[mesh]", MESH), Path("."))
+    if not r.objects:
+        assert shared is not None
+        mesh, colors = shared
+        return (SceneObject(mesh.name, mesh, np.identity(4), r.render.shading, colors),)
+    objects = []
+    for i, p in enumerate(r.objects):
+        mesh_and_colors = p.mesh or shared
+        assert mesh_and_colors is not None
+        mesh, colors = mesh_and_colors
+        objects.append(SceneObject(p.name or f"object {i + 1}", mesh, p.model,
+                                   p.shading or r.render.shading, colors))
+    return tuple(objects)
+
+
+def _outputs_of(r: _Read, light_model: LightModel) -> tuple[str, ...]:
+    """The outputs the scene consumes: [outputs], else the layout's that the program writes
+    (and o[BFC0] with two-sided lighting); every one must be written, o[HPOS] among them."""
+    written = set(usage(r.program).outputs)
+    if r.program.position_invariant:
+        written.add("HPOS")  # the fixed-function transform places the vertex
+    if "outputs" in r.given:
+        outputs = list(r.given["outputs"])
+    else:
+        outputs = [o for o in r.layout.outputs if o in written or o == "HPOS"]
+        if light_model.two_sided:
+            outputs.append("BFC0")
+    if light_model.two_sided and "BFC0" not in written:
+        r.given["light_model"].fail("two_sided", f"{r.program_name} never writes o[BFC0], the "
+                                    "colour two-sided lighting gives back faces")
+    for o in outputs:
+        if o not in written:
+            r.top.fail("outputs", f"the program never writes o[{o}]"
+                       + (" (two-sided lighting colours back faces with o[BFC0])"
+                          if o == "BFC0" else ""))
+    if "HPOS" not in outputs:
+        r.top.fail("outputs", "a picture needs o[HPOS] (the clip-space position)")
+    if light_model.two_sided and "BFC0" not in outputs:
+        r.top.fail("outputs", "[light_model].two_sided colours back faces with o[BFC0]: add it")
+    return tuple(outputs)
+
+
+def _registers(r: _Read) -> tuple[dict[int, str | tuple[float, ...]],
+                                  dict[int, tuple[float, ...]]]:
+    """The v[] sources (the layout's, then [attributes]) and [constants] by register, checked
+    against the tracked matrices and against what the program reads."""
+    attributes = {attribute_index(n): s for n, s in r.layout.attributes.items()}
+    attributes.update(r.attributes)
+    tracked_regs = {a + i for a, _, _ in (*r.layout.tracks, *r.tracks) for i in range(4)}
+    for key, index, _ in r.constants:
+        if index in tracked_regs:
+            r.given["constants"].fail(key, f"c[{index}] is tracking a matrix: TrackMatrixNV "
+                                      "forbids changing it (INVALID_OPERATION)")
+    constants = {index: value for _, index, value in r.constants}
+    u = usage(r.program)
+    if not u.relative:
+        given = r.layout.provides | tracked_regs | set(constants)
+        missing = [i for i in u.params if i not in given]
+        if missing:
+            r.top.fail("program", f"{r.program_name} reads "
+                       + ", ".join(f"c[{i}]" for i in missing)
+                       + f", which layout {r.layout.name!r} does not set; give "
+                       + ("it" if len(missing) == 1 else "them")
+                       + " under [constants] or [[track]]")
+    for index in u.attributes:
+        if index not in attributes:
+            name = ATTRIB_CANONICAL.get(index, str(index))
+            r.top.fail("attributes", f"{r.program_name} reads v[{name}], which nothing feeds; "
+                       f"add {name} = \"position\" | \"normal\" | \"color\" | [x, y, z, w]")
+    return attributes, constants
 
 
 def scene_from_dict(data: Mapping[str, Any], name: str = "<scene>",
                     base: str | Path = ".") -> Scene:
     """Check a scene given as a dict (what tomllib reads); relative paths are taken from
     ``base``; ``name`` is the file name messages start with."""
-    base = Path(base)
-    top = _Table(name, dict(data), "", SCENE_KEYS[""])
-    title = top.string("name") or Path(name).stem
-    program, program_name = _read_program(top, base)
-    layout_name = top.raw("layout")
-    if layout_name is None:
-        top.fail("layout", f"missing: how the program reads c[]; one of {', '.join(LAYOUTS)}")
-    if not isinstance(layout_name, str) or layout_name not in LAYOUTS:
-        top.fail("layout", f"unknown layout {layout_name!r}; expected one of "
-                 + ", ".join(LAYOUTS))
-    layout = LAYOUTS[layout_name]
-
-    render_t = top.table("render", SCENE_KEYS["render"])
-    render = RenderSettings()
-    if render_t is not None:
-        size = render_t.numbers("size", 2)
-        if size is not None:
-            if not all(float(s).is_integer() and 1 <= s <= 4096 for s in size):
-                render_t.fail("size", f"expected [width, height] in pixels, 1 to 4096, got "
-                              f"{[float(s) for s in size]}")
-            render = dataclasses.replace(render, size=(int(size[0]), int(size[1])))
-        samples = render_t.integer("samples", 0, 0, 16)
-        if samples & (samples - 1):
-            render_t.fail("samples", f"expected 0 (none) or a power of two, got {samples}")
-        render = dataclasses.replace(
-            render, background=render_t.color("background", render.background),
-            shading=render_t.choice("shading", render.shading, SHADINGS),
-            provoking_vertex=render_t.choice("provoking_vertex", "last", ("last", "first")),
-            cull=render_t.choice("cull", "none", ("none", "back", "front")), samples=samples)
-        render_t.finish()
-
-    camera = _read_camera(top.table("camera", SCENE_KEYS["camera"]))
-    view = camera.view()
-
-    lecture_t = top.table("lecture", SCENE_KEYS["lecture"])
-    lecture = None
-    if lecture_t is not None:
-        lt = lecture_t
-        lecture = LectureTerms(
-            k_a=lt.number("k_a", 0.5, lo=0.0), k_d=lt.number("k_d", 0.7, lo=0.0),
-            k_s=lt.number("k_s", 0.7, lo=0.0), I_a=lt.number("I_a", 0.5, lo=0.0),
-            I_l=lt.number("I_l", 2.0, lo=0.0), n_s=lt.number("n_s", 5.0, lo=0.0, hi=128.0),
-            ambient=lt.boolean("ambient", True), diffuse=lt.boolean("diffuse", True),
-            specular=lt.boolean("specular", True), attenuation=lt.boolean("attenuation", False))
-        lt.finish()
-        if top.has("material"):
-            top.fail("material", "[lecture] sets the material (k_a, k_d, k_s, n_s); give one "
-                     "of [lecture] and [material]")
-
-    if top.has("light") and top.has("lights"):
-        top.fail("lights", "give either one [light] or several [[lights]], not both")
-    light_tables: list[_Table] = top.tables("lights", SCENE_KEYS["light"])
-    single = top.table("light", SCENE_KEYS["light"])
-    if single is not None:
-        light_tables = [single]
-    lights = [_read_light(t, view, lecture is not None) for t in light_tables]
-    if not lights:
-        lights = [Light()]  # OpenGL's GL_LIGHT0: white, infinite, towards +z
-    material_t = top.table("material", SCENE_KEYS["material"])
-    material = Material()
-    if material_t is not None:
-        m = material_t
-        material = Material(ambient=m.color("ambient", material.ambient),
-                            diffuse=m.color("diffuse", material.diffuse),
-                            specular=m.color("specular", material.specular),
-                            emission=m.color("emission", material.emission),
-                            shininess=m.number("shininess", 0.0, lo=0.0, hi=128.0))
-        m.finish()
-    model_t = top.table("light_model", SCENE_KEYS["light_model"])
-    light_model = LightModel()
-    if model_t is not None:
-        if lecture is not None and model_t.has("ambient"):
-            model_t.fail("ambient", "set by [lecture] (I_a); remove one of them")
-        light_model = LightModel(ambient=model_t.color("ambient", light_model.ambient),
-                                 local_viewer=model_t.boolean("local_viewer", False),
-                                 two_sided=model_t.boolean("two_sided", False),
-                                 normalize=model_t.boolean("normalize", True))
-        model_t.finish()
-    if lecture is not None:
-        if len(lights) != 1:
-            top.fail("lights", "[lecture] describes one light; give one [light]")
-        if lecture.attenuation and lights[0].infinite:
-            assert lecture_t is not None
-            lecture_t.fail("attenuation", "attenuation = true (1/d^2) needs a point light: "
-                           "give [light].position with w = 1")
-        if lecture.attenuation and light_tables and light_tables[0].has("attenuation"):
-            light_tables[0].fail("attenuation", "set by [lecture].attenuation; remove one")
-        light, material, lm = lecture.apply(lights[0])
-        lights = [light]
-        light_model = dataclasses.replace(light_model, ambient=lm.ambient)
-
-    mesh_t = top.table("mesh", SCENE_KEYS["mesh"])
-    objects = _read_objects(top, mesh_t, base, render.shading)
-    attributes = _attribute_sources(top.table("attributes", ()), layout)
-
-    tracks = _read_tracks(top)
-    tracked_regs = {a + i for a, _, _ in (*layout.tracks, *tracks) for i in range(4)}
-    constants = _read_constants(top.table("constants", ()), tracked_regs)
-
-    written = set(usage(program).outputs)
-    if "NV_position_invariant" in program.options:
-        written.add("HPOS")  # the fixed-function transform places the vertex
-    if top.has("outputs"):
-        raw = top.raw("outputs")
-        if not isinstance(raw, list) or not all(isinstance(o, str) for o in raw) or not raw:
-            top.fail("outputs", f"expected a list of output names like [\"HPOS\", \"COL0\"], "
-                     f"got {_describe(raw)}")
-        outputs = []
-        for o in raw:
-            key = o.strip().removeprefix("o[").removesuffix("]").upper()
-            if key not in OUTPUT_INDEX:
-                top.fail("outputs", f"unknown output {o!r}; outputs are {', '.join(OUTPUT_INDEX)}")
-            outputs.append(key)
-        outputs = list(dict.fromkeys(outputs))
-    else:
-        outputs = [o for o in layout.outputs if o in written or o == "HPOS"]
-        if light_model.two_sided:
-            outputs.append("BFC0")
-    if light_model.two_sided and "BFC0" not in written:
-        assert model_t is not None
-        model_t.fail("two_sided", f"{program_name} never writes o[BFC0], the colour two-sided "
-                     "lighting gives back faces")
-    for o in outputs:
-        if o not in written:
-            top.fail("outputs", f"the program never writes o[{o}]"
-                     + (" (two-sided lighting colours back faces with o[BFC0])"
-                        if o == "BFC0" else ""))
-    if "HPOS" not in outputs:
-        top.fail("outputs", "a picture needs o[HPOS] (the clip-space position)")
-    if light_model.two_sided and "BFC0" not in outputs:
-        top.fail("outputs", "[light_model].two_sided colours back faces with o[BFC0]: add it")
-
-    u = usage(program)
-    if not u.relative:
-        given = layout.provides | tracked_regs | set(constants)
-        missing = [i for i in u.params if i not in given]
-        if missing:
-            top.fail("program", f"{program_name} reads "
-                     + ", ".join(f"c[{i}]" for i in missing)
-                     + f", which layout {layout.name!r} does not set; give "
-                     + ("it" if len(missing) == 1 else "them")
-                     + " under [constants] or [[track]]")
-    for index in u.attributes:
-        if index not in attributes:
-            name = ATTRIB_CANONICAL.get(index, str(index))
-            top.fail("attributes", f"{program_name} reads v[{name}], which nothing feeds; "
-                     f"add {name} = \"position\" | \"normal\" | \"color\" | [x, y, z, w]")
-    top.finish()
-    scene = Scene(name=title, program=program, program_name=program_name, layout=layout,
-                  attributes=attributes, objects=objects, camera=camera, lights=tuple(lights),
-                  material=material, light_model=light_model, outputs=tuple(outputs),
-                  render=render, tracks=tracks, extra_constants=constants, source=name)
+    top = Table(name, dict(data), "", TOP)
+    r = _read_tables(top, Path(base))
+    lights, material, light_model = _lighting(r)
+    objects = _objects(r)
+    outputs = _outputs_of(r, light_model)
+    attributes, constants = _registers(r)
+    scene = Scene(name=r.given.get("name") or Path(name).stem, program=r.program,
+                  program_name=r.program_name, layout=r.layout, attributes=attributes,
+                  objects=objects, camera=r.camera, lights=lights, material=material,
+                  light_model=light_model, outputs=outputs, render=r.render, tracks=r.tracks,
+                  extra_constants=constants, source=name)
+    reads_color = any(attributes.get(i) == "color" for i in usage(r.program).attributes)
     for obj in objects:  # what the layout cannot express is a mistake in the file, said now
         scene.constants(obj)
-        if any(scene.attributes.get(i) == "color" for i in u.attributes) and obj.colors is None:
+        if reads_color and obj.colors is None:
             top.fail("attributes", f"'color' feeds a register, but the mesh of {obj.name!r} "
                      "has no vertex colours")
     return scene

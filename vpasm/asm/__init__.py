@@ -2,41 +2,48 @@
 text to IR (`parser`, with every load-time rule in `validate`), IR to text (`printer`) and
 static facts (`analysis`). Pure Python: nothing here needs NumPy.
 
-`parse`, `check` and `format` are the assembler's API (re-exported by ``vpasm``).
+`parse`, `check` and `format` are the assembler's API (re-exported by ``vpasm``). Each takes the
+program as ``str`` or as bytes (``bytes``, ``bytearray`` or ``memoryview``, read as UTF-8 with
+PEP 383 escapes for bytes that are not: see `text`); anything else is an ``InputError``, and
+bad program text is a ``ProgramError`` (``parse``, ``format``) or diagnostics (``check``).
 """
 
 from __future__ import annotations
 
-from .errors import Diagnostic, ProgramError
+from .errors import Diagnostic, InputError, ProgramError
 from .ir import Program
-from .parser import parse_raw
+from .parser import load
 from .printer import format_program
-from .validate import validate
 
 __all__ = ["check", "format", "parse"]
 
 
-def check(source: str | bytes, filename: str = "<program>") -> list[Diagnostic]:
+def check(source: str | bytes | bytearray | memoryview, filename: str = "<program>"
+          ) -> list[Diagnostic]:
     """Every diagnostic for ``source``, first error first; empty when the program is valid."""
-    program, diagnostics = parse_raw(source, filename)
-    if program is not None:
-        diagnostics = diagnostics + validate(program)
-    return sorted(diagnostics, key=lambda d: (d.offset, d.line, d.column))
+    return load(source, filename, comments=False)[1]
 
 
-def parse(source: str | bytes, filename: str = "<program>") -> Program:
+def parse(source: str | bytes | bytearray | memoryview, filename: str = "<program>"
+          ) -> Program:
     """Parse and validate; raise ``ProgramError`` (carrying ``.diagnostics``) if invalid."""
-    program, diagnostics = parse_raw(source, filename)
-    if program is not None:
-        diagnostics = diagnostics + validate(program)
+    program, diagnostics, text = load(source, filename)
     if diagnostics or program is None:
-        text = source.decode("latin-1") if isinstance(source, bytes) else source
         raise ProgramError(diagnostics, text, filename)
     return program
 
 
-def format(program: Program | str, comments: bool = True) -> str:  # noqa: A001 - public name
-    """Canonical text of a program (a ``Program`` or source text)."""
-    if isinstance(program, str):
+def format(program: Program | str | bytes | bytearray | memoryview,  # noqa: A001 - public name
+           comments: bool = True) -> str:
+    """Canonical text of a program (a ``Program`` or its source text, which is parsed first).
+
+    A comment that held bytes that are not UTF-8 keeps them as PEP 383 escapes:
+    ``text.encode("utf-8", "surrogateescape")`` gives them back."""
+    if not isinstance(comments, bool):
+        raise InputError(f"comments must be True or False, not {comments!r}")
+    if not isinstance(program, (Program, str, bytes, bytearray, memoryview)):
+        raise InputError(f"format takes a Program or program text (str or bytes), not "
+                         f"{type(program).__name__}")
+    if not isinstance(program, Program):
         program = parse(program)
     return format_program(program, comments)

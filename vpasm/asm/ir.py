@@ -110,8 +110,9 @@ class Comment:
 
 @dataclass(frozen=True)
 class Program:
-    """A parsed program: kind, options and instructions. ``source`` and ``filename`` are
-    carried for diagnostics only."""
+    """A parsed program: kind, options and instructions. ``source`` (the text as
+    `text.source_text` reads it) and ``filename`` are carried for diagnostics and the printer
+    only."""
 
     version: Version
     instructions: tuple[Instruction, ...]
@@ -120,6 +121,8 @@ class Program:
     filename: str = field(default="<program>", compare=False, repr=False)
     comments: tuple[Comment, ...] = field(default=(), compare=False, repr=False)
     end_span: Span = field(default=NOWHERE, compare=False, repr=False)
+    #: The line of each OPTION statement (repeats included), for the printer's comments.
+    option_lines: tuple[int, ...] = field(default=(), compare=False, repr=False)
 
     @property
     def position_invariant(self) -> bool:

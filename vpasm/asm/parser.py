@@ -2,22 +2,42 @@
 
 The parser reports what the grammar can see (tokens, suffix letters, names, header-dependent
 syntax such as VP1.1's '+' sign); rules over the whole instruction or program live in
-validate.py.
+validate.py. `load` does both and is what the API calls.
+
+Checking is linear in the text's length and its cost is bounded for any text: a program may
+have at most 128 instructions, so a text with many more statements is parsed only up to the
+first instruction past the limit (the rest is counted, not parsed); positions come from
+`text.Positions`; numbers longer than any register number are not converted to int.
 """
 
 from __future__ import annotations
 
 import re
-from bisect import bisect_right
 from functools import lru_cache
 from importlib import resources
 
 from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
-from .errors import Diagnostic
+from .errors import Diagnostic, InputError, sort_key
 from .ir import Comment, DstReg, Instruction, Program, RegFile, Span, SrcReg
-from .isa import ATTRIB_NAMES, COMPONENTS, OPCODES, OPTIONS, OUTPUT_INDEX, OpClass, Version
+from .isa import (
+    ATTRIB_NAMES,
+    COMPONENTS,
+    MAX_INSTRUCTIONS,
+    NUM_ATTRIBS,
+    NUM_PARAMS,
+    NUM_TEMPS,
+    OPCODES,
+    OPTIONS,
+    OUTPUT_INDEX,
+    REL_OFFSET_MAX,
+    REL_OFFSET_MIN,
+    OpClass,
+    Version,
+)
+from .text import BAD_SURROGATE, Positions, source_text
+from .validate import validate
 
 _CLASS_MARKERS = {"@ARL@": OpClass.ARL, "@VECTOR@": OpClass.VECTOR, "@SCALAR@": OpClass.SCALAR,
                   "@BIN@": OpClass.BIN, "@TRI@": OpClass.TRI}
@@ -44,56 +64,96 @@ _TERMINAL_WORDS = {
 _OPCODE_TERMINALS = {"ARLOP", "VECTOROP", "SCALAROP", "BINOP", "TRIOP"}
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _COMMENT = re.compile(r"#[^\n\r]*")
+_HEADERS = tuple(v.value for v in Version)
+#: A number with more significant digits than this is out of range for every register file
+#: (and is not converted: Python refuses int() of more than 4300 digits).
+_MAX_DIGITS = 9
+#: Instructions parsed at most: one past the larger limit, enough to judge every limit.
+_KEEP = MAX_INSTRUCTIONS + 1
+_STATEMENT = re.compile(r"#[^\n\r]*|;")
+_OPTION_AHEAD = re.compile(r"(?:[ \t\r\n]|#[^\n\r]*)*OPTION(?![A-Za-z0-9_])")
 
 
-class _Positions:
-    """Character offset -> byte offset, line and column, for any source text."""
-
-    def __init__(self, source: str) -> None:
-        self.source = source
-        self.ascii = source.isascii()
-        self.line_starts = [0] + [m.end() for m in re.finditer(r"\r\n|\r|\n", source)]
-
-    def byte(self, pos: int) -> int:
-        return pos if self.ascii else len(self.source[:pos].encode("utf-8"))
-
-    def span(self, start: int, end: int) -> Span:
-        line = bisect_right(self.line_starts, start)
-        column = start - self.line_starts[line - 1] + 1
-        return Span(self.byte(start), line, column, self.byte(end))
-
-    def token(self, tok: Token, last: Token | None = None) -> Span:
-        assert tok.start_pos is not None
-        end = (last or tok).end_pos
-        return self.span(tok.start_pos, end if end is not None else tok.start_pos)
+def clip(text: str, limit: int = 24) -> str:
+    """``text`` cut to ``limit`` characters with '…' (a message never quotes a whole 5 MB
+    word)."""
+    return text if len(text) <= limit else text[:limit] + "…"
 
 
-def parse_raw(source: str | bytes, filename: str = "<program>"
-              ) -> tuple[Program | None, list[Diagnostic]]:
-    """Parse without judging the whole-program rules: (program or None, diagnostics)."""
-    if isinstance(source, bytes):
-        # The spec's program is an array of ubytes; latin-1 keeps one character per byte.
-        source = source.decode("latin-1")
-    pos = _Positions(source)
-    if not source.startswith(tuple(v.value for v in Version)):
+def load(source: object, filename: str = "<program>", *, comments: bool = True
+         ) -> tuple[Program | None, list[Diagnostic], str]:
+    """Parse and validate: (the program, or None if it could not be parsed; every diagnostic,
+    first error first; the program text). ``comments=False`` skips collecting the comments
+    (only the printer needs them). A ``source`` that is not text is an `InputError`."""
+    text = source_text(source)
+    if not isinstance(filename, str):
+        raise InputError(f"filename must be a str, not {type(filename).__name__}")
+    bad = BAD_SURROGATE.search(text)
+    if bad:
+        # Not encodable: the text has no byte offsets past this point. The prefix before it
+        # encodes, so the position of the surrogate itself is well defined.
+        pos = Positions(text[:bad.start()])
+        line, column = pos.line_column(bad.start())
+        return None, [Diagnostic("bad-character", f"U+{ord(bad.group()):04X} is a lone "
+                                 "surrogate, not a character: a program must be encodable as "
+                                 "UTF-8", line, column, pos.length)], text
+    pos = Positions(text)
+    program, diagnostics, total = _parse(text, pos, filename, comments)
+    if program is not None:
+        diagnostics = diagnostics + validate(program, instruction_count=total)
+    return program, sorted(diagnostics, key=sort_key), text
+
+
+def _cut(text: str) -> tuple[int, int] | None:
+    """Where to stop parsing a text with more than `_KEEP` instructions: (the index just past
+    the `_KEEP`-th instruction's ';', how many instruction statements the whole text has).
+    None when the text has no more than that. Every ';' outside a comment is a statement's end
+    (no token contains ';' or '#'), and a statement that begins with OPTION is no instruction."""
+    if text.count(";") <= _KEEP:
+        return None
+    header = next((h for h in _HEADERS if text.startswith(h)), None)
+    if header is None:
+        return None  # lark stops at the first token
+    start, n = len(header), 0
+    for m in _STATEMENT.finditer(text, start):
+        if m.group() != ";":
+            continue
+        if not _OPTION_AHEAD.match(text, start):
+            n += 1
+        start = m.end()
+        if n == _KEEP:
+            rest = text[start:]
+            more = (_COMMENT.sub("", rest) if "#" in rest else rest).count(";")
+            return start, n + more
+    return None
+
+
+def _parse(text: str, pos: Positions, filename: str, comments: bool
+           ) -> tuple[Program | None, list[Diagnostic], int | None]:
+    """(program or None, the parser's diagnostics, the whole text's instruction count when
+    only its first instructions were parsed)."""
+    if not text.startswith(_HEADERS):
         # The header token is the program's magic number (NV_vertex_program issues list): it
         # must be the very first bytes, as Mesa also requires; not even whitespace or a
         # comment may precede it.
-        start = len(source) - len(source.lstrip(" \t\r\n"))
-        rest = source[start:]
-        if rest.startswith(tuple(v.value for v in Version)) or (
-                rest.startswith("#") and any(v.value in rest for v in Version)):
-            span = pos.span(0, 0)
+        start = len(text) - len(text.lstrip(" \t\r\n"))
+        if text.startswith(_HEADERS, start) or (
+                text.startswith("#", start) and any(h in text for h in _HEADERS)):
             return None, [Diagnostic("missing-header", "the header must be the very first "
                                      "characters of a program; move it above what comes "
-                                     "before it", span.line, span.column, span.offset)]
+                                     "before it", 1, 1, 0)], None
+    cut = _cut(text)
+    # Past the limit, the statements that follow are counted, not parsed: END stands in for
+    # them, so that lark sees a whole program.
+    head = text if cut is None else text[:cut[0]] + "END"
     try:
-        tree = _lark().parse(source)
+        tree = _lark().parse(head)
     except UnexpectedInput as exc:
-        return None, [_syntax_diagnostic(exc, source, pos)]
+        return None, [_syntax_diagnostic(exc, text, pos)], None
     builder = _Builder(pos)
-    program = builder.program(tree, source, filename)
-    return program, builder.diagnostics
+    program = builder.program(tree, text, filename,
+                              (len(head) if cut is None else cut[0]) if comments else 0)
+    return program, builder.diagnostics, None if cut is None else cut[1]
 
 
 # ---------------------------------------------------------------------------- syntax errors
@@ -119,8 +179,13 @@ def _glued_word(source: str, start: int) -> str:
                                             source[start].isalnum()):
         return ""
     begin = start
-    while begin > 0 and (source[begin - 1].isalnum() or source[begin - 1] == "_"):
+    # An opcode is three or four letters: a longer run before ``start`` is no glued opcode
+    # (and walking back over a 5 MB word character by character would cost seconds).
+    while begin > max(0, start - 8) and (source[begin - 1].isalnum() or
+                                          source[begin - 1] == "_"):
         begin -= 1
+    if begin > 0 and (source[begin - 1].isalnum() or source[begin - 1] == "_"):
+        return ""
     m = _WORD.match(source, begin)
     return m.group(0) if m else ""
 
@@ -146,10 +211,22 @@ def _found(source: str, start: int) -> str:
         return "the end of the program"
     word = _WORD.match(source, start)
     text = word.group(0) if word else source[start]
-    return repr(text) if text.isprintable() else f"character {ord(text):#04x}"
+    if text.isprintable():
+        return repr(clip(text))
+    return _character(text)
 
 
-def _syntax_diagnostic(exc: UnexpectedInput, source: str, pos: _Positions) -> Diagnostic:
+def _character(ch: str) -> str:
+    """An unprintable or non-ASCII character as a message names it."""
+    code = ord(ch)
+    if 0xDC80 <= code <= 0xDCFF:
+        return f"byte {code - 0xDC00:#04x} (not UTF-8)"
+    if ch.isprintable():
+        return f"{ch!r} (U+{code:04X})"
+    return f"character {code:#04x}"
+
+
+def _syntax_diagnostic(exc: UnexpectedInput, source: str, pos: Positions) -> Diagnostic:
     if isinstance(exc, UnexpectedToken):
         tok = exc.token
         start = tok.start_pos if tok.type != "$END" and tok.start_pos is not None else len(source)
@@ -158,20 +235,22 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: str, pos: _Positions) -> Di
         assert isinstance(exc, UnexpectedCharacters)
         start = exc.pos_in_stream
         expected = set(exc.allowed or ())
-    span = pos.span(start, start)
+    start = min(start, len(source))
+    line, column = pos.line_column(start)
+    offset = pos.byte(start)
     found = _found(source, start)
 
     def diag(code: str, message: str) -> Diagnostic:
-        return Diagnostic(code, message, span.line, span.column, span.offset)
+        return Diagnostic(code, message, line, column, offset)
 
     if "HEADER" in expected:
-        first = source[start:].split(None, 1)[0][:12] if source[start:].strip() else ""
-        found = repr(first) if first else found
+        first = re.compile(r"[ \t\r\n]*([^ \t\r\n]{1,12})").match(source, start)
+        found = repr(first.group(1)) if first else found
         return diag("missing-header",
                     f"a program must begin with !!VP1.0, !!VP1.1 or !!VSP1.0, found {found}")
     if start < len(source) and not source[start].isascii():
-        return diag("bad-character", f"programs are ASCII; found {source[start]!r} "
-                    f"(U+{ord(source[start]):04X}) outside a comment")
+        return diag("bad-character", f"programs are ASCII; found {_character(source[start])} "
+                    "outside a comment")
     if expected <= {"$END", "<END-OF-FILE>"}:
         return diag("text-after-end", f"nothing but comments may follow END, found {found}")
     if start >= len(source) and "END" in expected:
@@ -179,12 +258,12 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: str, pos: _Positions) -> Di
     glued = _glued_word(source, start)
     if glued and glued[:3] in OPCODES and expected & {"TEMP", "SIGN"}:
         at = pos.span(source.rindex(glued, 0, start + len(glued)), start)
-        return Diagnostic("unknown-opcode", f"unknown opcode {glued!r}", at.line, at.column,
-                          at.offset)
+        return Diagnostic("unknown-opcode", f"unknown opcode {clip(glued)!r}", at.line,
+                          at.column, at.offset)
     expected = _refine_expected(source, start, expected)
     word = _WORD.match(source, start)
     if word and expected & _OPCODE_TERMINALS:
-        text = word.group(0)
+        text = clip(word.group(0))
         if text.upper() in OPCODES:
             return diag("lowercase-opcode",
                         f"opcodes are upper case: write {text.upper()!r}, not {text!r}")
@@ -210,16 +289,23 @@ def _syntax_diagnostic(exc: UnexpectedInput, source: str, pos: _Positions) -> Di
 class _Builder:
     """Walks lark's tree into IR nodes, noting token-level problems on the way."""
 
-    def __init__(self, pos: _Positions) -> None:
+    def __init__(self, pos: Positions) -> None:
         self.pos = pos
         self.diagnostics: list[Diagnostic] = []
         self.version = Version.VP10
         self.options: list[str] = []
+        self.option_lines: list[int] = []
 
     def error(self, code: str, message: str, span: Span) -> None:
         self.diagnostics.append(Diagnostic(code, message, span.line, span.column, span.offset))
 
-    def program(self, tree: Tree, source: str, filename: str) -> Program:
+    def token(self, tok: Token, last: Token | None = None) -> Span:
+        assert tok.start_pos is not None
+        end = (last or tok).end_pos
+        return self.pos.span(tok.start_pos, end if end is not None else tok.start_pos)
+
+    def program(self, tree: Tree, source: str, filename: str, comments_upto: int) -> Program:
+        """The IR of ``tree``; the comments in ``source[:comments_upto]`` ride along."""
         children = tree.children
         header, end = children[0], children[-1]
         assert isinstance(header, Token) and isinstance(end, Token)
@@ -231,23 +317,24 @@ class _Builder:
                 self.option(node)
             else:
                 instructions.append(self.instruction(node))
-        comments = tuple(
-            Comment(m.group(0), self.pos.span(m.start(), m.end()).line)
-            for m in _COMMENT.finditer(source))
+        found = list(_COMMENT.finditer(source, 0, comments_upto))
+        lines = self.pos.lines_of([m.start() for m in found])
+        comments = tuple(Comment(m.group(0), line) for m, line in zip(found, lines, strict=True))
         return Program(self.version, tuple(instructions), tuple(self.options), source,
-                       filename, comments, self.pos.token(end))
+                       filename, comments, self.token(end), tuple(self.option_lines))
 
     def option(self, node: Tree) -> None:
         keyword, name = node.children[0], node.children[1]
         assert isinstance(keyword, Token) and isinstance(name, Token)
+        self.option_lines.append(self.token(keyword).line)
         if self.version is not Version.VP11:
             self.error("option-not-allowed",
                        f"OPTION is a !!VP1.1 feature; this is a {self.version.value} program",
-                       self.pos.token(keyword))
+                       self.token(keyword))
         elif str(name) not in OPTIONS:
             self.error("unknown-option",
-                       f"unknown option {str(name)!r}; the only option is {OPTIONS[0]}",
-                       self.pos.token(name))
+                       f"unknown option {clip(str(name))!r}; the only option is {OPTIONS[0]}",
+                       self.token(name))
         elif str(name) not in self.options:  # <optionSequence> may repeat an option
             self.options.append(str(name))
 
@@ -260,7 +347,7 @@ class _Builder:
         srcs = tuple(self.src(t, info.scalar_source, str(opcode)) for t in operands[1:])
         last = node.children[-1]
         assert isinstance(last, Token)
-        return Instruction(info.name, dst, srcs, self.pos.token(opcode, last))
+        return Instruction(info.name, dst, srcs, self.token(opcode, last))
 
     def suffix(self, node: Tree | None) -> tuple[str, Span] | None:
         if node is None:
@@ -268,12 +355,16 @@ class _Builder:
         # §2.14.1.7: each component is a token of its own, so ".w z y x" is ".wzyx".
         parts = [t for t in node.children[1:] if isinstance(t, Token)]
         text = "".join(str(t) for t in parts)
-        span = self.pos.token(parts[0], parts[-1])
-        bad = sorted({ch for ch in text if ch not in COMPONENTS})
-        if bad:
-            self.error("bad-component",
-                       f"{bad[0]!r} is not a component: components are x, y, z and w", span)
-            return None
+        span = self.token(parts[0], parts[-1])
+        for tok in parts:
+            bad = next((i for i, ch in enumerate(str(tok)) if ch not in COMPONENTS), None)
+            if bad is not None:
+                # The caret goes under the first letter that is not a component ('k' in .yzkw).
+                assert tok.start_pos is not None
+                at = tok.start_pos + bad
+                self.error("bad-component", f"{str(tok)[bad]!r} is not a component: "
+                           "components are x, y, z and w", self.pos.span(at, at + 1))
+                return None
         return text, span
 
     def dst(self, node: Tree) -> DstReg:
@@ -290,8 +381,8 @@ class _Builder:
             if len(set(letters)) != len(letters) or list(letters) != sorted(
                     letters, key=COMPONENTS.index):
                 self.error("bad-write-mask",
-                           f"write mask '.{letters}' must name each component at most once, "
-                           "in xyzw order", sspan)
+                           f"write mask '.{clip(letters)}' must name each component at most "
+                           "once, in xyzw order", sspan)
             else:
                 mask = letters
         return DstReg(file, index, mask, span)
@@ -305,13 +396,13 @@ class _Builder:
             negate = str(start) == "-"
             if str(start) == "+" and self.version is not Version.VP11:
                 self.error("plus-sign", f"a '+' sign is a !!VP1.1 feature; this is a "
-                           f"{self.version.value} program", self.pos.token(start))
+                           f"{self.version.value} program", self.token(start))
         reg = children[0]
         assert isinstance(reg, Tree)
         file, index, relative, span = self.reg(reg)
         if isinstance(start, Token) and start.type == "SIGN":
-            span = Span(self.pos.token(start).offset, self.pos.token(start).line,
-                        self.pos.token(start).column, span.end)
+            sign = self.token(start)
+            span = Span(sign.offset, sign.line, sign.column, span.end)
         suffix_node = children[1] if len(children) > 1 else None
         suffix = self.suffix(suffix_node)  # type: ignore[arg-type]
         swizzle = (0, 1, 2, 3)
@@ -319,12 +410,12 @@ class _Builder:
             if suffix_node is None:
                 self.error("missing-scalar-suffix",
                            f"{opcode} takes a scalar operand: select one component, e.g. "
-                           f"'{reg_text(reg)}.x'", span)
+                           f"'{clip(reg_text(reg), 40)}.x'", span)
             elif suffix is not None:
                 letters, sspan = suffix
                 if len(letters) != 1:
                     self.error("scalar-swizzle", f"{opcode} takes a scalar operand: write one "
-                               f"component, not '.{letters}'", sspan)
+                               f"component, not '.{clip(letters)}'", sspan)
                 else:
                     swizzle = (COMPONENTS.index(letters),) * 4
         elif suffix is not None:
@@ -335,54 +426,93 @@ class _Builder:
                 a, b, c, d = (COMPONENTS.index(ch) for ch in letters)
                 swizzle = (a, b, c, d)
             else:
-                self.error("bad-swizzle", f"a swizzle names 1 or 4 components; '.{letters}' "
-                           f"names {len(letters)}", sspan)
+                self.error("bad-swizzle", f"a swizzle names 1 or 4 components; "
+                           f"'.{clip(letters)}' names {len(letters)}", sspan)
         return SrcReg(file, index, swizzle, negate, relative, span)
+
+    def number(self, tok: Token) -> int | None:
+        """The value of an ASCII digit string (a TEMP's digits or an INT), or None when it has
+        more significant digits than any register number (then the caller reports it)."""
+        text = str(tok)
+        assert text.isascii() and text.isdigit()  # the grammar's [0-9]: no Unicode digits
+        digits = text.lstrip("0") or "0"
+        return None if len(digits) > _MAX_DIGITS else int(digits)
+
+    def too_long(self, code: str, what: str, rule: str, span: Span) -> None:
+        self.error(code, f"{what} does not exist; {rule}", span)
 
     def reg(self, node: Tree) -> tuple[RegFile, int, bool, Span]:
         toks = [t for t in node.children if isinstance(t, Token)]
         first, last = toks[0], toks[-1]
-        span = self.pos.token(first, last)
+        span = self.token(first, last)
         if node.data == "relreg":
             comp = toks[4]
             if str(comp) != "x":
                 self.error("bad-address-component",
                            f"the address register has one component: write 'A0.x', "
-                           f"not 'A0.{comp}'", self.pos.token(comp))
+                           f"not 'A0.{clip(str(comp))}'", self.token(comp))
             offset = 0
             if len(toks) == 8:
                 sign, number = toks[5], toks[6]
-                offset = int(str(number)) * (-1 if str(sign) == "-" else 1)
+                value = self.number(number)
+                if value is None:
+                    # Reported here; -1, a legal offset, keeps validate from reporting it again
+                    # with a made-up number.
+                    self.error("offset-out-of-range", f"relative offset {sign}"
+                               f"{clip(str(number), 12)} ({len(str(number))} digits) is out of "
+                               f"range; offsets run from {REL_OFFSET_MIN} to +{REL_OFFSET_MAX}",
+                               span)
+                    offset = -1
+                else:
+                    offset = value * (-1 if str(sign) == "-" else 1)
                 if self.version is Version.VP11 and "NV_position_invariant" in self.options:
                     self.error("relative-offset-position-invariant",
                                "a position-invariant program may only address c[A0.x], "
-                               "without an offset", self.pos.token(sign, number))
+                               "without an offset", self.token(toks[5], toks[6]))
             return RegFile.PARAM, offset, True, span
         kind = first.type
         if kind == "TEMP":
             text = str(first)
-            if text != f"R{int(text[1:])}":
-                self.error("unknown-register", f"{text!r} is not a register; temporaries are "
-                           "R0 to R11", span)
+            digits = Token("INT", text[1:])
+            value = self.number(digits)
+            if text[1:] != "0" and text[1] == "0":
+                self.error("unknown-register", f"{clip(text)!r} is not a register; "
+                           "temporaries are R0 to R11", span)
                 return RegFile.TEMP, -1, False, span
-            return RegFile.TEMP, int(text[1:]), False, span
+            if value is None:
+                self.too_long("temp-out-of-range", f"{clip(text, 12)} ({len(text) - 1} digits)",
+                              f"temporaries are R0 to R{NUM_TEMPS - 1}", span)
+                return RegFile.TEMP, -1, False, span
+            return RegFile.TEMP, value, False, span
         if kind == "ADDR":
             return RegFile.ADDRESS, 0, False, span
         inner = toks[2]
         if kind == "CREG":
-            return RegFile.PARAM, int(str(inner)), False, span
+            value = self.number(inner)
+            if value is None:
+                self.too_long("param-out-of-range", f"c[{clip(str(inner), 12)}] "
+                              f"({len(str(inner))} digits)", "program parameters are c[0] to "
+                              f"c[{NUM_PARAMS - 1}]", span)
+                return RegFile.PARAM, -1, False, span
+            return RegFile.PARAM, value, False, span
         if kind == "VREG":
             if inner.type == "INT":
-                return RegFile.ATTRIB, int(str(inner)), False, span
+                value = self.number(inner)
+                if value is None:
+                    self.too_long("attribute-out-of-range", f"v[{clip(str(inner), 12)}] "
+                                  f"({len(str(inner))} digits)", "vertex attributes are v[0] "
+                                  f"to v[{NUM_ATTRIBS - 1}]", span)
+                    return RegFile.ATTRIB, -1, False, span
+                return RegFile.ATTRIB, value, False, span
             if str(inner) in ATTRIB_NAMES:
                 return RegFile.ATTRIB, ATTRIB_NAMES[str(inner)], False, span
-            self.error("unknown-attribute", f"unknown vertex attribute v[{inner}]; use 0-15 "
-                       "or " + ", ".join(ATTRIB_NAMES), self.pos.token(inner))
+            self.error("unknown-attribute", f"unknown vertex attribute v[{clip(str(inner))}]; "
+                       "use 0-15 or " + ", ".join(ATTRIB_NAMES), self.token(inner))
             return RegFile.ATTRIB, -1, False, span
         if str(inner) in OUTPUT_INDEX:
             return RegFile.OUTPUT, OUTPUT_INDEX[str(inner)], False, span
-        self.error("unknown-output", f"unknown output register o[{inner}]; outputs are "
-                   + ", ".join(OUTPUT_INDEX), self.pos.token(inner))
+        self.error("unknown-output", f"unknown output register o[{clip(str(inner))}]; outputs "
+                   "are " + ", ".join(OUTPUT_INDEX), self.token(inner))
         return RegFile.OUTPUT, -1, False, span
 
 

@@ -8,12 +8,9 @@ attribute registers by mnemonic where they have one, swizzles in their shortest 
 
 from __future__ import annotations
 
-import re
-
-from .ir import Comment, DstReg, Instruction, Program, SrcReg
+from .ir import DstReg, Instruction, Program, SrcReg
 from .isa import COMPONENTS
-
-_LINE_BREAK = re.compile(r"\r\n|\r|\n")
+from .text import to_bytes
 
 
 def format_src(src: SrcReg, scalar: bool) -> str:
@@ -40,41 +37,63 @@ def format_instruction(ins: Instruction) -> str:
 
 
 def format_program(program: Program, comments: bool = True) -> str:
-    """Canonical text of ``program``; with ``comments``, each comment is put back on the line
-    of the instruction it followed, or on its own line before the next instruction."""
-    pending = list(program.comments) if comments else []
-
-    def take(before_line: int) -> list[Comment]:
-        nonlocal pending
-        taken = [c for c in pending if c.line < before_line]
-        pending = [c for c in pending if c.line >= before_line]
-        return taken
-
-    def trailing(line: int) -> str:
-        nonlocal pending
-        same = [c for c in pending if c.line == line]
-        pending = [c for c in pending if c.line != line]
-        return "".join(f"  {c.text}" for c in same)
-
-    header_line = 1
-    lines = [program.version.value + trailing(header_line)]
-    lines += [c.text for c in take(header_line + 1)]
-    for option in program.options:
-        lines.append(f"OPTION {option};")
-    for ins in program.instructions:
-        lines += [c.text for c in take(ins.span.line)]
-        last = _last_line(program, ins)
-        lines.append(format_instruction(ins) + trailing(last))
-    end_line = program.end_span.line
-    lines += [c.text for c in take(end_line)]
-    lines.append("END" + trailing(end_line))
-    lines += [c.text for c in pending]
+    """Canonical text of ``program``. With ``comments``, a comment that ends a line of the
+    program stays at the end of the line of the statement (header, option, instruction or END)
+    that ends on that line, two spaces after it; every other comment gets a line of its own,
+    before the statement it came before or inside of. A comment runs to the end of its line, so
+    a line has at most one."""
+    items = _items(program)
+    before: list[list[str]] = [[] for _ in items]
+    after: list[str] = []
+    trailing: dict[int, str] = {}
+    j = 0
+    for c in program.comments if comments else ():
+        while j < len(items) and items[j][1] < c.line:
+            j += 1
+        if j == len(items):
+            after.append(c.text)
+        elif items[j][1] == c.line:
+            k = j
+            while k + 1 < len(items) and items[k + 1][1] == c.line:
+                k += 1
+            trailing[k] = c.text
+        else:
+            before[j].append(c.text)
+    lines: list[str] = []
+    for n, (text, _) in enumerate(items):
+        lines += before[n]
+        lines.append(text + (f"  {trailing[n]}" if n in trailing else ""))
+    lines += after
     return "\n".join(lines) + "\n"
 
 
-def _last_line(program: Program, ins: Instruction) -> int:
-    """The line on which an instruction's ';' stands (an instruction may span lines)."""
-    if ins.span.end < 0 or not program.source:
-        return ins.span.line
-    text = program.source.encode("utf-8")[: ins.span.end].decode("utf-8", "replace")
-    return len(_LINE_BREAK.findall(text)) + 1
+def _items(program: Program) -> list[tuple[str, int]]:
+    """The program's statements in order, each with the line it ends on."""
+    header_line = 1
+    option_line = program.option_lines[0] if program.option_lines else header_line
+    items = [(program.version.value, header_line)]
+    items += [(f"OPTION {option};", option_line) for option in program.options]
+    ends = _last_lines(program)
+    items += [(format_instruction(ins), end) for ins, end in zip(
+        program.instructions, ends, strict=True)]
+    items.append(("END", program.end_span.line))
+    return items
+
+
+def _last_lines(program: Program) -> list[int]:
+    """The line on which each instruction's ';' stands (an instruction may span lines), in one
+    pass over the program's bytes (spans hold byte offsets)."""
+    data = to_bytes(program.source) if program.source else b""
+    out = []
+    line, prev = 1, 0
+    for ins in program.instructions:
+        end = ins.span.end - 1  # the ';'
+        if end < prev or end > len(data) or not data:
+            out.append(ins.span.line)
+            continue
+        # Breaks in [prev, end): "\r\n" counts once (§2.14.1.7 ends lines at either).
+        line += (data.count(b"\n", prev, end) + data.count(b"\r", prev, end)
+                 - data.count(b"\r\n", prev, min(end + 1, len(data))))
+        prev = end
+        out.append(line)
+    return out

@@ -1,7 +1,9 @@
 """The load-time rules of §2.14.1.7, §2.14.4 and NV_vertex_program1_1 over a parsed program.
 
 `validate` returns every problem it finds (it never stops at the first), each with the position
-the spec's PROGRAM_ERROR_POSITION_NV would give.
+the spec's PROGRAM_ERROR_POSITION_NV would give. A register whose index is -1 was already
+reported by the parser (an unknown name, a number too long to be one): no rule here reports it
+again.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from .isa import (
     OpClass,
     Version,
 )
+from .text import to_bytes
 
 
 def _diag(code: str, message: str, span: Span, offset: int | None = None) -> Diagnostic:
@@ -27,24 +30,32 @@ def _diag(code: str, message: str, span: Span, offset: int | None = None) -> Dia
                       span.offset if offset is None else offset)
 
 
-def validate(program: Program) -> list[Diagnostic]:
-    """Every load-time rule the spec states, in program order."""
+def validate(program: Program, *, instruction_count: int | None = None) -> list[Diagnostic]:
+    """Every load-time rule the spec states, in program order.
+
+    ``instruction_count`` is for a text far over the instruction limit, of which the parser
+    built only the first instructions (one past the limit): it is how many the whole text has.
+    The rules over the whole program are then not judged (the text past the limit was not
+    read)."""
     out: list[Diagnostic] = []
     vsp = program.is_state_program
     for ins in program.instructions:
         out.extend(_check_instruction(program, ins))
     limit = (MAX_INSTRUCTIONS_POSITION_INVARIANT if program.position_invariant
              else MAX_INSTRUCTIONS)
-    if len(program.instructions) > limit:
+    count = len(program.instructions) if instruction_count is None else instruction_count
+    if count > limit:
         # Known as soon as the first instruction past the limit is read: point at it.
         extra = program.instructions[limit]
         what = "a position-invariant program" if program.position_invariant else "a program"
         out.append(_diag("too-many-instructions",
                          f"{what} may have at most {limit} instructions; this one has "
-                         f"{len(program.instructions)}", extra.span))
+                         f"{count}", extra.span))
+    if instruction_count is not None:
+        return out
     # The remaining rules are known only after the whole program was scanned: §2.14.1.7 puts
     # the error position at the program's length.
-    length = len(program.source.encode("utf-8")) if program.source else 0
+    length = len(to_bytes(program.source))
     if vsp:
         if not any(i.dst.file is RegFile.PARAM for i in program.instructions):
             out.append(_diag("no-param-write", "a vertex state program must write at least "
@@ -98,7 +109,7 @@ def _check_instruction(program: Program, ins: Instruction) -> list[Diagnostic]:
             out.append(_diag("vsp-attribute", "a vertex state program can read only v[0]",
                              src.span))
         out.extend(_check_range(src.file, src.index, src.relative, src.span))
-        if src.file is RegFile.PARAM:
+        if src.file is RegFile.PARAM and (src.relative or src.index >= 0):
             if params and all(p.key != src.key for p in params):
                 out.append(_diag("two-param-registers", "an instruction may read only one "
                                  f"program parameter register; this one reads "

@@ -4,7 +4,9 @@
 Every expected value is computed here by an oracle written from the rules of NV_vertex_program
 (§2.14.1.10 instruction semantics, §2.14.1.11 floating point) and NV_vertex_program1_1, plus the
 decisions that ``spec/ISA.md`` records where the extension is silent. The oracle uses only the
-standard library and never imports vpasm:
+standard library and never imports vpasm. (It is a second statement of every instruction,
+beside `vpasm.asm.semantics`, on purpose: vectors derived from the code they test would test
+nothing.) How it computes:
 
 * every sum and product is formed exactly with ``fractions.Fraction`` and then rounded by
   `round_binary` (toward zero for ``spec``, to nearest-even with gradual underflow for ``fast``);

@@ -1,52 +1,72 @@
 """Static facts about a program: which registers it reads and writes, and which instructions and
 components a given set of outputs actually depends on (liveness over components).
 
-The executors use `live_masks` to compute only what the requested outputs need.
+Which source components an instruction reads is not tabulated here: it is found by running the
+instruction's own definition (`vpasm.asm.semantics`) under an arithmetic of dependencies. The
+executors use `live_masks` to compute only what the requested outputs need.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 from .ir import Instruction, Program, RegFile
-from .isa import COMPONENTS, OUTPUT_NAMES
+from .isa import COMPONENTS, OPCODES, OUTPUT_NAMES
+from .semantics import SEMANTICS, Arithmetic, Vec
 
-# For each opcode whose destination components depend on different source components, the
-# source slots (per source) each destination component needs; the others are componentwise
-# (component i needs slot i of every source) or replicated scalars (every live component
-# needs every slot the instruction reads).
-_SPECIAL: dict[str, dict[int, tuple[tuple[int, ...], ...]]] = {
-    # §2.14.1.10.10 DST: (1, t.y*u.y, t.z, u.w)
-    "DST": {0: ((), ()), 1: ((1,), (1,)), 2: ((2,), ()), 3: ((), (3,))},
-    # §2.14.1.10.17 LIT: (1, x, pow, 1)
-    "LIT": {0: ((),), 1: ((0,),), 2: ((0, 1, 3),), 3: ((),)},
-}
-_REPLICATED = {"DP3": ((0, 1, 2), (0, 1, 2)), "DP4": ((0, 1, 2, 3), (0, 1, 2, 3)),
-               "DPH": ((0, 1, 2), (0, 1, 2, 3))}
-_SCALAR_VECTOR_RESULT = {"EXP", "LOG"}  # w is the constant 1.0; x, y, z need the scalar
+
+class Dependencies(Arithmetic):
+    """The instructions' arithmetic over dependencies: a value is the set of source components
+    it is computed from, so running an instruction's definition (`SEMANTICS`) on one-element
+    sets tells which source components each destination component reads."""
+
+    def const(self, x: float) -> frozenset[Any]:
+        return frozenset()
+
+    def _union(self, *xs: frozenset[Any]) -> frozenset[Any]:
+        return frozenset().union(*xs)
+
+    add = mul = min = max = slt = sge = _union
+
+    def _same(self, x: frozenset[Any]) -> frozenset[Any]:
+        return x
+
+    neg = abs = rcp = rcc = rsq = arl = _same
+
+    def exp(self, x: frozenset[Any]) -> tuple[frozenset[Any], ...]:
+        return (x, x, x)
+
+    log = exp
+
+    def lit(self, x: frozenset[Any], y: frozenset[Any], w: frozenset[Any]
+            ) -> tuple[frozenset[Any], frozenset[Any]]:
+        return x, x | y | w  # §2.14.1.10.17: destination.y = max(t.x, 0); .z needs all three
+
+
+DEPENDENCIES = Dependencies()
+
+
+@functools.cache
+def _reads(opcode: str) -> tuple[tuple[frozenset[int], ...], ...]:
+    """For each destination component of ``opcode``, the swizzle slots each source supplies."""
+    nsrc = OPCODES[opcode].nsrc
+    sources = [Vec(*(frozenset({(k, s)}) for s in range(4))) for k in range(nsrc)]
+    result = SEMANTICS[opcode](DEPENDENCIES, *sources)
+    comps = list(result) if isinstance(result, Vec) else [result] * 4
+    return tuple(tuple(frozenset(s for j, s in deps if j == k) for k in range(nsrc))
+                 for deps in comps)
 
 
 def needed_slots(ins: Instruction, comps: Iterable[int]) -> list[set[int]]:
     """For the destination components ``comps``, the swizzle slots each source must supply."""
-    comps = list(comps)
     out: list[set[int]] = [set() for _ in ins.srcs]
-    info = ins.info
-    if not comps:
-        return out
-    if ins.opcode in _SPECIAL:
-        for c in comps:
-            for k, slots in enumerate(_SPECIAL[ins.opcode][c]):
-                out[k].update(slots)
-    elif ins.opcode in _REPLICATED:
-        for k, slots in enumerate(_REPLICATED[ins.opcode]):
+    table = _reads(ins.opcode)
+    for c in comps:
+        for k, slots in enumerate(table[c]):
             out[k].update(slots)
-    elif info.scalar_source:
-        if ins.opcode not in _SCALAR_VECTOR_RESULT or any(c != 3 for c in comps):
-            out[0].add(0)  # a scalar operand replicates one component in all slots
-    else:
-        for k in range(len(ins.srcs)):
-            out[k].update(comps)
     return out
 
 

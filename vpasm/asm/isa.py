@@ -1,7 +1,8 @@
 """The NV_vertex_program instruction set: the one opcode table and the register files.
 
 The parser, validator, printer, analysis and every backend read these tables; nothing else in
-the project lists opcodes or register names.
+the project lists opcodes or register names. What each opcode computes is its function in
+`vpasm.asm.semantics.SEMANTICS`.
 """
 
 from __future__ import annotations
@@ -41,9 +42,6 @@ class OpInfo:
     vp11: bool  # introduced by NV_vertex_program1_1
     output: str  # "v" vector, "ssss" replicated scalar, "a" address register
     summary: str
-    # Which components of each source the instruction reads (§2.14.1.10 RTL); None = all four
-    # for vector sources, the selected one for scalar sources.
-    reads: tuple[str, ...] | None = None
 
     @property
     def nsrc(self) -> int:
@@ -55,9 +53,8 @@ class OpInfo:
         return self.cls in (OpClass.ARL, OpClass.SCALAR)
 
 
-def _op(name: str, cls: OpClass, output: str, summary: str, *, vp11: bool = False,
-        reads: tuple[str, ...] | None = None) -> OpInfo:
-    return OpInfo(name, cls, vp11, output, summary, reads)
+def _op(name: str, cls: OpClass, output: str, summary: str, *, vp11: bool = False) -> OpInfo:
+    return OpInfo(name, cls, vp11, output, summary)
 
 
 V, S, B, T = OpClass.VECTOR, OpClass.SCALAR, OpClass.BIN, OpClass.TRI
@@ -73,17 +70,17 @@ OPCODES: dict[str, OpInfo] = {
         _op("MAD", T, "v", "multiply and add"),
         _op("RCP", S, "ssss", "reciprocal"),
         _op("RSQ", S, "ssss", "reciprocal square root"),
-        _op("DP3", B, "ssss", "3-component dot product", reads=("xyz", "xyz")),
+        _op("DP3", B, "ssss", "3-component dot product"),
         _op("DP4", B, "ssss", "4-component dot product"),
-        _op("DST", B, "v", "distance vector", reads=("yz", "yw")),
+        _op("DST", B, "v", "distance vector"),
         _op("MIN", B, "v", "minimum"),
         _op("MAX", B, "v", "maximum"),
         _op("SLT", B, "v", "set on less than"),
         _op("SGE", B, "v", "set on greater or equal"),
         _op("EXP", S, "v", "exponential base 2"),
         _op("LOG", S, "v", "logarithm base 2"),
-        _op("LIT", V, "v", "light coefficients", reads=("xyw",)),
-        _op("DPH", B, "ssss", "homogeneous dot product", vp11=True, reads=("xyz", "xyzw")),
+        _op("LIT", V, "v", "light coefficients"),
+        _op("DPH", B, "ssss", "homogeneous dot product", vp11=True),
         _op("RCC", S, "ssss", "reciprocal clamped", vp11=True),
         _op("SUB", B, "v", "subtract", vp11=True),
         _op("ABS", V, "v", "absolute value", vp11=True),

@@ -67,6 +67,8 @@ from typing import Any, TypeAlias
 import numpy as np
 import numpy.typing as npt
 
+from ..asm.semantics import Arithmetic
+
 Array: TypeAlias = npt.NDArray[Any]
 Operand: TypeAlias = npt.ArrayLike
 #: A dot product term: a pair (a, b) meaning a*b, or a bare value (DPH's u.w).
@@ -290,7 +292,7 @@ def _zero_where(x: Array, cond: Array) -> Array:
     return np.bitwise_and(x.view(ints), keep).view(x.dtype)
 
 
-def _lit_clamp(x: Array, y: Array, w: Array) -> tuple[Array, Array, Array]:
+def lit_clamp(x: Array, y: Array, w: Array) -> tuple[Array, Array, Array]:
     """The clamps of the LIT RTL, with IEEE comparisons (NaN passes them unchanged). ``y`` comes
     back as |y| since LOG works on the absolute value (so -0 means +0)."""
     c = np.asarray(LIT_POWER_MAX, dtype=w.dtype)
@@ -306,7 +308,7 @@ def _lit_clamp(x: Array, y: Array, w: Array) -> tuple[Array, Array, Array]:
 INT_POWER_MAX = 16  # LIT powers that are integers up to this size are multiplied out
 
 
-def _is_small_integer(k: float) -> bool:
+def is_small_integer(k: float) -> bool:
     return abs(k) <= INT_POWER_MAX and k == int(k)  # (a NaN fails the first test)
 
 
@@ -353,7 +355,7 @@ def _powers(y: Array, w: Array, general: Callable[[Array, Array], Array]) -> Arr
     the vertices gives the same bits."""
     if w.size == 1:
         k = float(w.reshape(-1)[0])
-        if _is_small_integer(k):
+        if is_small_integer(k):
             return _int_power(y, int(k))
         return general(y, w)
     w = np.broadcast_to(w, y.shape)
@@ -452,11 +454,12 @@ def _exp_specials(t: Array, qx: Array, qy: Array, qz: Array, under: Array, over:
 # The policies
 
 
-class Numerics:
-    """A numerics policy: the arithmetic of every vertex program instruction.
+class Numerics(Arithmetic):
+    """A numerics policy: the arithmetic of every vertex program instruction, on arrays.
 
     Subclasses implement the primitives; ``sub``, ``mad`` and ``dot`` are built from ``add``,
-    ``neg`` and ``mul`` here, so their evaluation order is the same in every policy."""
+    ``neg`` and ``mul`` by `Arithmetic`, so their evaluation order is the same in every policy
+    (a policy may compute them in one pass, with the same bits)."""
 
     name: str = ""
     dtype: np.dtype[Any] = _F32
@@ -466,6 +469,10 @@ class Numerics:
         return f"<Numerics {self.name}>"
 
     # -- entry ------------------------------------------------------------------------------
+    def const(self, x: float) -> Any:
+        """A constant of the policy dtype."""
+        return self.dtype.type(x)
+
     def condition(self, x: Operand) -> Any:
         """Bring an outside value (attribute, program parameter) into the machine."""
         raise NotImplementedError
@@ -479,28 +486,9 @@ class Numerics:
         """ADD (§2.14.1.10.4)."""
         raise NotImplementedError
 
-    def sub(self, a: Operand, b: Operand, out: Array | None = None) -> Any:
-        """SUB (NV_vertex_program1_1 §2.14.1.10.20): ``a + (-b)``, one rounding."""
-        return self.add(a, self.neg(b), out=out)
-
     def mul(self, a: Operand, b: Operand, out: Array | None = None) -> Any:
         """MUL (§2.14.1.10.3); also DST's ``t.y * u.y``."""
         raise NotImplementedError
-
-    def mad(self, a: Operand, b: Operand, c: Operand, out: Array | None = None) -> Any:
-        """MAD (§2.14.1.10.5) as ``add(mul(a, b), c)``: the product is rounded, then the sum."""
-        return self.add(self.mul(a, b), c, out=out)
-
-    def dot(self, terms: Sequence[Term]) -> Any:
-        """DP3/DP4/DPH: ``((t0 + t1) + t2) + t3`` left to right, each term a rounded product of a
-        pair ``(a, b)`` or a bare value (DPH's ``u.w``), each sum rounded."""
-        acc: Any = None
-        for term in terms:
-            v = self.mul(*term) if isinstance(term, tuple) else term
-            acc = v if acc is None else self.add(acc, v)
-        if acc is None:
-            raise ValueError("dot() needs at least one term")
-        return acc
 
     # -- selection and comparison ------------------------------------------------------------
     def min(self, a: Operand, b: Operand) -> Any:
@@ -718,13 +706,13 @@ class _Spec(Numerics):
             tx = _ftz32(tx)
 
             def power(yy: Array, ww: Array) -> Array:
-                _, yy, ww = _lit_clamp(tx[:0], _ftz32(yy), _ftz32(ww))
+                _, yy, ww = lit_clamp(tx[:0], _ftz32(yy), _ftz32(ww))
                 return _rn32(_powers(yy.astype(np.float64), ww.astype(np.float64),
                                      _fm("pow_64_zero_rule")))
 
             lx = _zero_where(tx, tx < 0)
             # Gathering the lit vertices pays for itself only when the power is a real pow.
-            multiplied_out = tw.size == 1 and _is_small_integer(float(tw.reshape(-1)[0]))
+            multiplied_out = tw.size == 1 and is_small_integer(float(tw.reshape(-1)[0]))
             lz = _lit_power(lx, ty, tw, power, compact=not multiplied_out)
             ly = _canon_nan(_widen(lx, lz.shape))
         return _ret(ly, scalar), _ret(lz, scalar)
@@ -841,7 +829,7 @@ class _Fast(Numerics):
                 # Integer powers multiplied out; others by the spec's own formula,
                 # EXP(w * LOG(y)), as vpasm's float32 pow (`vpasm.sim.fmath.pow_32`). w = 0 gives
                 # 1 for every base, as §2.14.1.10.17 notes.
-                _, yy, ww = _lit_clamp(lx[:0], yy, ww)
+                _, yy, ww = lit_clamp(lx[:0], yy, ww)
                 return _powers(yy, ww, _fast_pow)
 
             # float32 exp2/log2 cost little more than the gathering would: no compaction.
@@ -941,7 +929,7 @@ class _Exact(Numerics):
             lx = _zero_where(tx, tx < 0)
 
             def power(yy: Array, ww: Array) -> Array:
-                _, yy, ww = _lit_clamp(lx[:0], yy, ww)
+                _, yy, ww = lit_clamp(lx[:0], yy, ww)
                 return _powers(yy, ww, _fm("pow_64_zero_rule"))
 
             lz = _canon_nan(_lit_power(lx, ty, tw, power, compact=False))

@@ -18,8 +18,9 @@ from ..asm.analysis import live_masks
 from ..asm.ir import RegFile
 from ..asm.isa import OUTPUT_NAMES
 from ..asm.printer import format_instruction
+from ..asm.semantics import Executed, Machine
 from . import numerics as nm
-from .backends.reference import Machine, Step
+from .backends.reference import machine
 from .runtime import ProgramLike, prepare, run
 
 Vector = tuple[float, float, float, float]
@@ -52,12 +53,12 @@ def _vec(v: Any) -> Vector:
 
 def _snapshot(m: Machine, file: RegFile, index: int) -> Vector | int:
     if file is RegFile.ADDRESS:
-        return int(m.a0[0])
+        return int(np.asarray(m.a0).reshape(-1)[0])
     if file is RegFile.TEMP:
-        return _vec(m.temps[index][:, 0])
+        return _vec(m.temps[index])
     if file is RegFile.OUTPUT:
-        return _vec(m.outputs[index][:, 0])
-    return _vec(m.constants[index])
+        return _vec(m.outputs[index])
+    return _vec(m.reads.constants[index])  # type: ignore[attr-defined]
 
 
 def trace(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
@@ -71,11 +72,11 @@ def _trace_inputs(program: Any, attributes: dict[int, np.ndarray], constants: np
                   numerics: str) -> list[TraceStep]:
     policy = nm.get(numerics)
     rows = {k: v[:1] for k, v in attributes.items()}
-    m = Machine(program, 1, rows, constants, policy)
+    m = machine(program, 1, rows, constants, policy)
     steps: list[TraceStep] = []
     before: dict[str, Vector | int] = {}
 
-    def record(step: Step) -> None:
+    def record(step: Executed) -> None:
         ins = step.instruction
         name = "A0.x" if ins.opcode == "ARL" else ins.dst.register_text()
         after = _snapshot(m, ins.dst.file, ins.dst.index)

@@ -25,13 +25,15 @@ Non-finite results are compared as such (both NaN, or the same infinity).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from ..asm.ir import Instruction, RegFile, SrcReg
-from ..asm.isa import NUM_OUTPUTS, NUM_PARAMS, NUM_TEMPS
-from ..sim.backends import RunInputs, full_attribute
+from ..asm.errors import InputError
+from ..asm.semantics import Arithmetic, Machine
+from ..sim.backends import RunInputs, full_attribute, gather
 
 EPS32 = 2.0**-23  # an ulp of float32 relative to the value (upper bound for normal numbers)
 TINY = 2.0**-126  # smallest normal float32: a flushed denormal differs by less than this
@@ -80,13 +82,15 @@ def _add(a: Bounded, b: Bounded, magnitude: np.ndarray | None = None) -> Bounded
     return _finish(v, e)
 
 
-def _dot(pairs: list[tuple[Bounded, Bounded]], extra: Bounded | None = None) -> Bounded:
-    terms = [_mul(a, b) for a, b in pairs] + ([extra] if extra is not None else [])
-    mag = sum(np.abs(t.v) + t.e for t in terms)  # any order of summation is covered
-    acc = terms[0]
-    for t in terms[1:]:
-        acc = _add(acc, t, magnitude=mag)
-    return acc
+def _rcp(t: Bounded, clamped: bool) -> Bounded:
+    with np.errstate(all="ignore"):
+        v = 1.0 / t.v
+        e = t.e / (t.v * t.v) + np.abs(v) * RCP_REL + _rho(v)
+        e = np.where(_uncertain(t.v, t.e) & (t.e > 0), INF, e)
+        e = np.where(t.e == 0, np.abs(v) * RCP_REL + _rho(v), e)
+        if clamped:
+            v = np.copysign(np.clip(np.abs(v), 2.0**-64, 2.0**64), v)
+    return _finish(v, np.where(np.isfinite(v), e, np.where(t.e > 0, INF, 0.0)))
 
 
 def _uncertain(decision: np.ndarray, width: np.ndarray) -> np.ndarray:
@@ -95,126 +99,79 @@ def _uncertain(decision: np.ndarray, width: np.ndarray) -> np.ndarray:
         return ~(np.abs(decision) > width)
 
 
-class ErrorModel:
-    """Runs the bound analysis for `RunInputs` and keeps every instruction's result."""
+class Bounds(Arithmetic):
+    """The instructions' arithmetic on `Bounded` values over ``n`` vertices: each operation's
+    exact result and the bound on its error (the rules in this module's docstring)."""
 
-    def __init__(self, inputs: RunInputs) -> None:
-        self.inputs = inputs
-        n = inputs.n
+    def __init__(self, n: int) -> None:
         self.n = n
-        zero = np.zeros(n)
-        self.temps = [[Bounded(zero, zero) for _ in range(4)] for _ in range(NUM_TEMPS)]
-        self.outputs = [[Bounded(zero, zero) for _ in range(3)] + [Bounded(zero + 1, zero)]
-                        for _ in range(NUM_OUTPUTS)]
-        self.a0 = np.zeros(n)
-        self.a0_unsure = np.zeros(n, dtype=bool)
-        self.consts = np.asarray(inputs.constants, dtype=np.float64)
-        self.steps: list[tuple[Instruction, list[Bounded] | None]] = []
+
+    def const(self, x: float) -> Bounded:
+        return Bounded(np.full(self.n, x), np.zeros(self.n))
+
+    def neg(self, x: Bounded) -> Bounded:
+        return Bounded(-x.v, x.e)
+
+    def add(self, a: Bounded, b: Bounded) -> Bounded:
+        return _add(a, b)
+
+    def mul(self, a: Bounded, b: Bounded) -> Bounded:
+        return _mul(a, b)
+
+    def dot(self, terms: Sequence[Any]) -> Bounded:
+        """Any order of summation (GL may reassociate or fuse), so each sum's rounding is an ulp
+        of the sum of the terms' magnitudes."""
+        values = [_mul(*t) if isinstance(t, tuple) else t for t in terms]
+        mag = sum(np.abs(t.v) + t.e for t in values)
+        acc = values[0]
+        for t in values[1:]:
+            acc = _add(acc, t, magnitude=mag)
+        return acc
 
     @staticmethod
-    def _input(x: np.ndarray) -> Bounded:
-        x = np.asarray(x, dtype=np.float64)
-        e = np.where((x != 0) & (np.abs(x) < TINY), TINY, 0.0)  # either side may flush
-        return Bounded(x, e)
-
-    def read(self, src: SrcReg, slot: int) -> Bounded:
-        comp = src.swizzle[slot]
-        n = self.n
-        if src.file is RegFile.TEMP:
-            b = self.temps[src.index][comp]
-        elif src.file is RegFile.ATTRIB:
-            data = full_attribute(self.inputs.attributes[src.index], _F64)
-            b = self._input(np.broadcast_to(data[:, comp], (n,)))
-        elif src.relative:
-            addr = self.a0 + src.index
-            inside = (addr >= 0) & (addr < NUM_PARAMS)
-            col = self.consts[:, comp]
-            v = np.where(inside, col[np.where(inside, addr, 0).astype(np.int64)], 0.0)
-            b = self._input(v)
-            b = Bounded(b.v, np.where(self.a0_unsure, INF, b.e))
-        else:
-            b = self._input(np.full(n, self.consts[src.index, comp]))
-        return Bounded(-b.v, b.e) if src.negate else b
-
-    def run(self) -> ErrorModel:
-        for ins in self.inputs.program.instructions:
-            self.steps.append((ins, self.step(ins)))
-        return self
-
-    def step(self, ins: Instruction) -> list[Bounded] | None:
-        op = ins.opcode
-        src = [[self.read(s, k) for k in range(4)] for s in ins.srcs]
-        one = Bounded(np.ones(self.n), np.zeros(self.n))
-        if op == "ARL":
-            t = src[0][0]
-            with np.errstate(all="ignore"):
-                f = np.floor(t.v)
-                near = np.minimum(t.v - f, f + 1 - t.v)
-                self.a0 = np.clip(np.where(np.isfinite(t.v), f, 1e9), -1e9, 1e9)
-                # A0 may differ between the sides where t is within its bound of an integer.
-                self.a0_unsure = _uncertain(near, t.e) & (t.e > 0)
-            return None
-        if op == "MOV":
-            r = src[0]
-        elif op in ("MUL", "ADD", "SUB", "MIN", "MAX", "SLT", "SGE"):
-            r = [self.binary(op, src[0][i], src[1][i]) for i in range(4)]
-        elif op == "MAD":
-            r = [_add(_mul(src[0][i], src[1][i]), src[2][i]) for i in range(4)]
-        elif op == "ABS":
-            r = [Bounded(np.abs(s.v), s.e) for s in src[0]]
-        elif op in ("DP3", "DP4", "DPH"):
-            k = 4 if op == "DP4" else 3
-            d = _dot([(src[0][i], src[1][i]) for i in range(k)],
-                     src[1][3] if op == "DPH" else None)
-            r = [d] * 4
-        elif op in ("RCP", "RCC"):
-            r = [self.rcp(src[0][0], op == "RCC")] * 4
-        elif op == "RSQ":
-            r = [self.rsq(src[0][0])] * 4
-        elif op == "EXP":
-            r = [*self.exp(src[0][0]), one]
-        elif op == "LOG":
-            r = [*self.log(src[0][0]), one]
-        elif op == "LIT":
-            r = [one, *self.lit(src[0][0], src[0][1], src[0][3]), one]
-        elif op == "DST":
-            r = [one, _mul(src[0][1], src[1][1]), src[0][2], src[1][3]]
-        else:
-            raise AssertionError(f"no error model for {op}")
-        dst = ins.dst
-        reg = self.temps[dst.index] if dst.file is RegFile.TEMP else (
-            self.outputs[dst.index] if dst.file is RegFile.OUTPUT else None)
-        if reg is not None:
-            for c in dst.mask_indices:
-                reg[c] = r[c]
-        return r
+    def min(a: Bounded, b: Bounded) -> Bounded:
+        return Bounded(np.minimum(a.v, b.v), np.maximum(a.e, b.e))
 
     @staticmethod
-    def binary(op: str, a: Bounded, b: Bounded) -> Bounded:
-        if op == "MUL":
-            return _mul(a, b)
-        if op == "ADD":
-            return _add(a, b)
-        if op == "SUB":
-            return _add(a, Bounded(-b.v, b.e))
-        if op in ("MIN", "MAX"):
-            v = np.minimum(a.v, b.v) if op == "MIN" else np.maximum(a.v, b.v)
-            return Bounded(v, np.maximum(a.e, b.e))
+    def max(a: Bounded, b: Bounded) -> Bounded:
+        return Bounded(np.maximum(a.v, b.v), np.maximum(a.e, b.e))
+
+    @staticmethod
+    def _compare(v: np.ndarray, a: Bounded, b: Bounded) -> Bounded:
         with np.errstate(all="ignore"):
-            v = (a.v < b.v) if op == "SLT" else (a.v >= b.v)
             flip = _uncertain(a.v - b.v, a.e + b.e) & ~((a.e == 0) & (b.e == 0))
         return Bounded(v.astype(np.float64), np.where(flip, 1.0, 0.0))
 
-    @staticmethod
-    def rcp(t: Bounded, clamped: bool) -> Bounded:
+    def slt(self, a: Bounded, b: Bounded) -> Bounded:
         with np.errstate(all="ignore"):
-            v = 1.0 / t.v
-            e = t.e / (t.v * t.v) + np.abs(v) * RCP_REL + _rho(v)
-            e = np.where(_uncertain(t.v, t.e) & (t.e > 0), INF, e)
-            e = np.where(t.e == 0, np.abs(v) * RCP_REL + _rho(v), e)
-            if clamped:
-                v = np.copysign(np.clip(np.abs(v), 2.0**-64, 2.0**64), v)
-        return _finish(v, np.where(np.isfinite(v), e, np.where(t.e > 0, INF, 0.0)))
+            return self._compare(a.v < b.v, a, b)
+
+    def sge(self, a: Bounded, b: Bounded) -> Bounded:
+        with np.errstate(all="ignore"):
+            return self._compare(a.v >= b.v, a, b)
+
+    @staticmethod
+    def abs(x: Bounded) -> Bounded:
+        return Bounded(np.abs(x.v), x.e)
+
+    @staticmethod
+    def arl(t: Bounded) -> Bounded:
+        """A0 as a float64 value; its "error" is Inf where the two sides' floors may differ
+        (t within its bound of an integer), else 0."""
+        with np.errstate(all="ignore"):
+            f = np.floor(t.v)
+            near = np.minimum(t.v - f, f + 1 - t.v)
+            a0 = np.clip(np.where(np.isfinite(t.v), f, 1e9), -1e9, 1e9)
+            unsure = _uncertain(near, t.e) & (t.e > 0)
+        return Bounded(a0, np.where(unsure, INF, 0.0))
+
+    @staticmethod
+    def rcp(t: Bounded) -> Bounded:
+        return _rcp(t, clamped=False)
+
+    @staticmethod
+    def rcc(t: Bounded) -> Bounded:
+        return _rcp(t, clamped=True)
 
     @staticmethod
     def rsq(t: Bounded) -> Bounded:
@@ -296,11 +253,40 @@ class _F64:
         return np.asarray(x, dtype=np.float64)
 
 
-def output_bounds(inputs: RunInputs) -> tuple[dict[int, np.ndarray], ErrorModel]:
-    """{output index: (n, 4) tolerance} for the requested outputs, and the model (whose
-    ``steps`` hold every instruction's per-component value and bound). The model bounds how
-    far *each* side may be from the exact value; two sides may then differ by twice that."""
-    model = ErrorModel(inputs).run()
-    out = {o: 2.0 * np.stack([model.outputs[o][c].e for c in range(4)], axis=1)
+class BoundReads:
+    """The error model's reads: inputs are exact, but for denormals, which either side may
+    flush; a relative read is unbounded where A0 may differ between the sides."""
+
+    def __init__(self, inputs: RunInputs) -> None:
+        self.inputs, self.n = inputs, inputs.n
+        self.consts = np.asarray(inputs.constants, dtype=np.float64)
+
+    @staticmethod
+    def _input(x: np.ndarray) -> Bounded:
+        x = np.asarray(x, dtype=np.float64)
+        e = np.where((x != 0) & (np.abs(x) < TINY), TINY, 0.0)  # either side may flush
+        return Bounded(x, e)
+
+    def attribute(self, index: int, comp: int) -> Bounded:
+        data = full_attribute(self.inputs.attributes[index], _F64)
+        return self._input(np.broadcast_to(data[:, comp], (self.n,)))
+
+    def parameter(self, index: int, comp: int) -> Bounded:
+        return self._input(np.full(self.n, self.consts[index, comp]))
+
+    def relative(self, a0: Bounded, offset: int, comp: int) -> Bounded:
+        b = self._input(gather(a0.v, offset, self.consts[:, comp]))
+        return Bounded(b.v, np.where(a0.e > 0, INF, b.e))
+
+    def write_parameter(self, index: int, comp: int, value: Any) -> None:
+        raise InputError("the error model covers vertex programs, not state programs")
+
+
+def output_bounds(inputs: RunInputs) -> tuple[dict[int, np.ndarray], Machine]:
+    """{output index: (n, 4) tolerance} for the requested outputs, and the machine that
+    computed them (its registers hold `Bounded` values). The model bounds how far *each* side
+    may be from the exact value; two sides may then differ by twice that."""
+    machine = Machine(inputs.program, Bounds(inputs.n), BoundReads(inputs)).run()
+    out = {o: 2.0 * np.stack([machine.outputs[o][c].e for c in range(4)], axis=1)
            for o in inputs.outputs}
-    return out, model
+    return out, machine

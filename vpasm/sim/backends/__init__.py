@@ -58,6 +58,15 @@ def default_component(comp: int) -> float:
     return 1.0 if comp == 3 else 0.0
 
 
+def gather(a0: Any, offset: int, column: np.ndarray) -> Any:
+    """c[A0.x + offset] component by component: ``column`` is one component of the 96 program
+    parameters, ``a0`` the (per-vertex) address. §2.14.1.9: reads outside 0..95 give 0 (A0 is
+    already clamped by ARL)."""
+    addr = np.asarray(a0).astype(np.int64) + offset
+    inside = (addr >= 0) & (addr < len(column))
+    return np.where(inside, column[np.where(inside, addr, 0)], column.dtype.type(0))[()]
+
+
 def canonical_nans(results: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
     """Make every NaN in the outputs the canonical +NaN, in place.
 

@@ -43,7 +43,7 @@ import numpy as np
 
 from .. import numerics as nm
 from . import RunInputs, parallel, scalar
-from .plan import Buf, Const, Op, Plan
+from .plan import Buf, Const, Op, Plan, Step
 
 # Attribute dtypes the kernel reads (others keep the NumPy plan, which converts anything).
 _ATTRIBUTE_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
@@ -138,12 +138,12 @@ class _Source:
             return f"b{v.id}"
         raise AssertionError(f"unexpected plan operand {v!r}")
 
-    def fn(self, step: str) -> str | None:
+    def fn(self, step: Step) -> str | None:
         """The scalar twin of plan step ``step`` under this policy (`scalar`), if any: under
         ``spec`` on the hardware mode, the hardware one where the step has one."""
-        names = [f"{self.policy}_{step.lower()}"]
+        names = [f"{self.policy}_{step.method}"]
         if self.hardware:
-            names.insert(0, f"spec_hw_{step.lower()}")
+            names.insert(0, f"spec_hw_{step.method}")
         return next((f"S.{n}" for n in names if hasattr(scalar, n)), None)
 
     def load(self, name: str, expr: str) -> None:
@@ -250,10 +250,10 @@ def accepts(fused: Lowered, inputs: RunInputs) -> bool:
     return all(inputs.attributes[a].dtype in _ATTRIBUTE_DTYPES for a in fused.attributes)
 
 
-# Under spec on the CPU's round-toward-zero mode: the steps that run in it (their hardware
-# twins round as §2.14.1.11 asks), and those that must not (they round to nearest).
-_RZ_STEPS = frozenset({"ADD", "SUB", "MUL"})
-_RN_STEPS = frozenset({"RCP", "RSQ", "RCC", "EXP", "LOG", "LIT"})
+# Under spec on the CPU's round-toward-zero mode, the steps that run in it are those that round
+# (Step.rounds: their hardware twins round as §2.14.1.11 asks); these must not (they round to
+# nearest).
+_RN_STEPS = frozenset({Step.RCP, Step.RSQ, Step.RCC, Step.EXP, Step.LOG, Step.LIT})
 
 
 # An attribute element as the scratch column holds it, conditioned in the block's first loop,
@@ -271,7 +271,7 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
     step inside. None where there is nothing to run (a plan of constants only costs NumPy
     nothing). (Whether a run's attributes suit it is `accepts`: a plan serves every attribute
     dtype.)"""
-    if not (plan.ops or plan.loads):
+    if not (plan.ops or plan.loads) or any(op.step not in LOWERING for op in plan.ops):
         return None
     attrs = tuple(sorted({attr for _, attr, _ in plan.loads}))
     # spec's adds and multiplies on MXCSR where scalar.hardware_mode() allows (x86-64, probed);
@@ -283,10 +283,10 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
     for op in plan.ops:
         mode = None
         if src.hardware:
-            mode = "rz" if op.name in _RZ_STEPS else ("rn" if op.name in _RN_STEPS else None)
+            mode = "rz" if op.step.rounds else ("rn" if op.step in _RN_STEPS else None)
         src.begin(tuple(f"b{a.id}" for a in op.args if isinstance(a, Buf)),
                   tuple(f"b{b}" for b in op.outs), mode)
-        _step(src, op)
+        LOWERING[op.step](src, op)
     outputs = tuple(plan.results)
     canonical = src.policy == "fast"  # backends.canonical_nans (spec, exact: already are)
     for j, o in enumerate(outputs):
@@ -303,50 +303,51 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
                         *(f"o{j}" for j in range(len(outputs)))], attrs, outputs)
 
 
-def _step(src: _Source, op: Op) -> None:
-    """Append plan step ``op`` as a call of its scalar twin (`scalar`)."""
-    out = ", ".join(f"b{b}" for b in op.outs)
-    if op.name == "gather":  # simd._gather: reads outside 0..95 give 0 (§2.14.1.9)
-        a0, offset, column = op.args
-        src.line(f"{out} = S.gather({src.column(column)}, {src.val(a0)}, "
-                 f"np.int32({int(offset)}))")
-        return
-    if op.name == "LIT" and _lit(src, op):
-        return
-    fn = src.fn(op.name)
+def _call(src: _Source, op: Op) -> None:
+    """Plan step ``op`` as a call of its scalar twin (`scalar`)."""
+    fn = src.fn(op.step)
     if fn is None:
-        raise AssertionError(f"no scalar twin of plan step {op.name!r} under {src.policy}")
+        raise AssertionError(f"no scalar twin of plan step {op.step} under {src.policy}")
+    out = ", ".join(f"b{b}" for b in op.outs)
     src.line(f"{out} = {fn}({', '.join(src.val(a) for a in op.args)})")
+
+
+def _gather(src: _Source, op: Op) -> None:
+    """c[A0.x + offset]: backends.gather's rule (reads outside 0..95 give 0, §2.14.1.9)."""
+    a0, offset, column = op.args
+    src.line(f"b{op.outs[0]} = S.gather({src.column(column)}, {src.val(a0)}, "
+             f"np.int32({int(offset)}))")
 
 
 _LIT_ROUND = {"fast": "{}", "spec": "S.spec_round({})", "exact": "S.canon({})"}
 
 
-def _lit(src: _Source, op: Op) -> bool:
+def _lit(src: _Source, op: Op) -> None:
     """LIT where the power is a compile-time constant: the multiplies of an integer power
-    written out (numerics.int_power_steps), or, with a constant base too, folded. False for
-    a per-vertex power (the step is then one call of the policy's ``lit``)."""
+    written out (numerics.int_power_steps), or, with a constant base too, folded. A per-vertex
+    power is one call of the policy's ``lit``."""
     x, y, w = op.args
     if not isinstance(w, Const):
-        return False
+        _call(src, op)
+        return
     p, zero, one = src.policy, src.zero, src.one
     ly, lz = (f"b{b}" for b in op.outs)
     src.line(f"{ly} = S.{p}_lit_y({src.val(x)})")
     if isinstance(y, Const):  # the power depends on the constants only: LIT at x = 1 has it
         power = src.const(nm.get(p).lit(src.dtype.type(1.0), y.value, w.value)[1])
         src.line(f"{lz} = {power} if {ly} > {zero} else {zero}")
-        return True
-    _, _, wc = nm._lit_clamp(np.zeros(0, src.dtype), np.zeros(0, src.dtype),
+        return
+    _, _, wc = nm.lit_clamp(np.zeros(0, src.dtype), np.zeros(0, src.dtype),
                              np.asarray(w.value, dtype=src.dtype).reshape(1))
     k = float(wc[0])
     base = f"{lz}_p0"
     src.line(f"{base} = S.{p}_lit_base({src.val(y)})")
-    if not nm._is_small_integer(k):
+    if not nm.is_small_integer(k):
         # Computed for every vertex, then selected: a conditional call would keep LLVM from
         # vectorising the loop (its table reads cannot be predicated).
         src.line(f"{lz}_g = S.{p}_lit_general({base}, {src.val(w)})")
         src.line(f"{lz} = {lz}_g if {ly} > {zero} else {zero}")
-        return True
+        return
     steps, result = nm.int_power_steps(int(k))
     names = [base]
     for j, (a, b) in enumerate(steps, start=1):
@@ -358,7 +359,14 @@ def _lit(src: _Source, op: Op) -> bool:
         r = f"S.recip({names[result]})" if k < 0 else names[result]
         power_text = _LIT_ROUND[p].format(r)
     src.line(f"{lz} = {power_text} if {ly} > {zero} else {zero}")
-    return True
+
+
+#: How each kind of plan step becomes kernel text; a plan with a step not here keeps the NumPy
+#: tier (`lower` returns None).
+LOWERING: dict[Step, Callable[[_Source, Op], None]] = {
+    **{s: _call for s in Step if s not in (Step.GATHER, Step.LIT)},
+    Step.GATHER: _gather, Step.LIT: _lit,
+}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -3,7 +3,9 @@ feedback on a headless OpenGL context (moderngl on Mesa llvmpipe).
 
 It exists as an independent cross-check of the NumPy executors: a second, unrelated
 implementation of every instruction of §2.14.1.10 (and NV_vertex_program1_1's DPH, RCC, SUB and
-ABS), executed by a real GL shader compiler. The translation is driven by one table,
+ABS), executed by a real GL shader compiler. It is the one place besides
+`vpasm.asm.semantics` that says what an instruction does, and that is on purpose: a cross-check
+that ran the same definition would check nothing. The translation is driven by one table,
 ``EMITTERS``, that maps every opcode of ``vpasm.asm.isa.OPCODES`` to the GLSL it becomes.
 
 What GLSL on llvmpipe can follow and what it cannot (measured by tests/test_glsl.py):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any
 
 import numpy as np
@@ -38,15 +39,53 @@ class Buf:
 Value = Const | Buf
 
 
+class Step(Enum):
+    """The kinds of plan step. Most are one operation of the numerics policy (`method`, the
+    `vpasm.sim.numerics.Numerics` method that computes it); two are the machine's own."""
+
+    NEG = "neg"
+    ADD = "add"
+    SUB = "sub"
+    MUL = "mul"
+    MIN = "min"
+    MAX = "max"
+    SLT = "slt"
+    SGE = "sge"
+    ABS = "abs"
+    RCP = "rcp"
+    RSQ = "rsq"
+    RCC = "rcc"
+    EXP = "exp"
+    LOG = "log"
+    LIT = "lit"
+    ARL = "arl"
+    GATHER = "gather"  # c[A0.x + offset]: backends.gather (§2.14.1.9)
+    CANON = "canon"  # NaNs made +NaN after a step run on the CPU's own rounding mode
+
+    @property
+    def method(self) -> str:
+        return self.value
+
+    @property
+    def outputs(self) -> int:
+        """How many values the step produces (EXP and LOG three, LIT destination.y and .z)."""
+        return {Step.EXP: 3, Step.LOG: 3, Step.LIT: 2}.get(self, 1)
+
+    @property
+    def rounds(self) -> bool:
+        """An add or multiply: spec may run it on the CPU's round-toward-zero mode (fpenv), and
+        a NumPy plan step of it writes into its output buffer (``out=``)."""
+        return self in (Step.ADD, Step.SUB, Step.MUL)
+
+
 @dataclass
 class Op:
     """One plan step: ``fn(*args)`` -> the buffers ``outs`` (several for EXP, LOG, LIT)."""
 
+    step: Step
     fn: Callable[..., Any]
     args: tuple[Value | Any, ...]
     outs: tuple[int, ...]
-    takes_out: bool = False  # fn accepts out= (only with one output)
-    name: str = ""
     rz: bool = False  # runs in the CPU's round-toward-zero mode (hardware spec path)
 
 

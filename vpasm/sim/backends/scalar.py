@@ -287,7 +287,7 @@ def lit_y(x: Any) -> Any:
 
 @jit
 def lit_base(y: Any) -> Any:
-    """numerics._lit_clamp's base: y < 0 (not -0) -> +0, then |y|."""
+    """numerics.lit_clamp's base: y < 0 (not -0) -> +0, then |y|."""
     _inline()
     return abs(like(y, 0.0) if y < 0 else y)
 

@@ -1,12 +1,13 @@
 """The fast executor: the program compiled once into a plan over structure-of-arrays storage.
 
-Compilation walks the program symbolically. Every register component holds a *value*: a
-compile-time constant (a c[] component, an initial register value, 1.0 written by EXP/LIT/DST)
-or a per-vertex buffer. A swizzle is only a choice of which values to read and a write mask a
-choice of which to replace, so neither costs anything at run time; MOV costs nothing either.
-Only the instructions and components that the requested outputs depend on are compiled
-(`analysis.live_masks`); identical operations are computed once; operations whose operands are
-all constants are folded at compile time. The plan then runs over cache-sized chunks of vertices
+Compilation runs the instructions' own definitions (`vpasm.asm.semantics`) symbolically: every
+register component holds a *value*, a compile-time constant (a c[] component, an initial
+register value, 1.0 written by EXP/LIT/DST) or a per-vertex buffer, and every operation on
+values records a plan step (a `plan.Step`). A swizzle is only a choice of which values to read
+and a write mask a choice of which to replace, so neither costs anything at run time; MOV costs
+nothing either. Identical operations are computed once; operations whose operands are all
+constants are folded at compile time; only the steps that the requested outputs depend on are
+kept (`prune`). The plan then runs over cache-sized chunks of vertices
 into preallocated buffers (``out=``), on several threads (NumPy releases the GIL inside its
 loops). Every arithmetic step goes through the same numerics policy as the reference executor,
 in the same order, so the two agree to the bit.
@@ -20,6 +21,7 @@ GIL.
 
 from __future__ import annotations
 
+import functools
 import os
 import threading
 import warnings
@@ -30,14 +32,14 @@ from typing import Any
 
 import numpy as np
 
-from ...asm.analysis import live_masks, needed_slots
+from ...asm.analysis import DEPENDENCIES
 from ...asm.errors import InputError
-from ...asm.ir import Program, RegFile, SrcReg
-from ...asm.isa import NUM_PARAMS
+from ...asm.ir import Program
+from ...asm.semantics import Arithmetic, Machine
 from .. import fpenv
 from .. import numerics as nm
-from . import RunInputs, canonical_nans, default_component, parallel
-from .plan import Buf, Const, Op, Plan, Value
+from . import RunInputs, canonical_nans, default_component, gather, parallel
+from .plan import Buf, Const, Op, Plan, Step, Value
 
 # Vertices per chunk (measured on the lecture program, 2-core x86-64): one thread is fastest
 # with chunks whose ~12 live buffers stay in L2/L3; several threads need longer NumPy calls,
@@ -45,7 +47,12 @@ from .plan import Buf, Const, Op, Plan, Value
 DEFAULT_CHUNK = {1: 65536, 2: 131072}
 
 
-class Compiler:
+class Compiler(Arithmetic):
+    """Compiles a program into a `Plan` by running the instructions' own definitions
+    (`vpasm.asm.semantics`) on plan values: this is their arithmetic (each operation a plan
+    step, or a constant when its operands are) and their reads (v[] components are loads or
+    constants, c[] components constants or gathers)."""
+
     def __init__(self, program: Program, inputs: RunInputs) -> None:
         self.program = program
         self.n = nm.get(inputs.numerics)
@@ -63,10 +70,6 @@ class Compiler:
         self.raw: set[int] = set()  # hardware results whose NaNs are not yet canonical
         self.next_id = 0
         self.memo: dict[tuple[Any, ...], tuple[Value, ...]] = {}
-        zero, one = self.const(0.0), self.const(1.0)
-        self.regs: dict[tuple[RegFile, int, int], Value] = {}
-        self.defaults = {RegFile.TEMP: (zero,) * 4, RegFile.OUTPUT: (zero, zero, zero, one)}
-        self.a0: Value = Const(np.int32(0))  # §2.14.1.3: A0 starts at 0
         self.columns: dict[int, np.ndarray] = {}  # c[] component columns for relative reads
 
     # -- values ---------------------------------------------------------------------------
@@ -81,19 +84,19 @@ class Compiler:
         """``v`` with canonical NaNs: a `canon` step after a hardware result (see
         _HardwareSpec)."""
         if isinstance(v, Buf) and v.id in self.raw:
-            return self.emit("canon", HARDWARE_SPEC.canon, (v,))[0]
+            return self.emit(Step.CANON, HARDWARE_SPEC.canon, (v,))[0]
         return v
 
-    def emit(self, name: str, fn: Callable[..., Any], args: tuple[Any, ...], nout: int = 1,
-             takes_out: bool = False) -> tuple[Value, ...]:
+    def emit(self, step: Step, fn: Callable[..., Any], args: tuple[Any, ...]
+             ) -> tuple[Value, ...]:
         """A step, folded when every operand is a constant and shared when already computed."""
-        if name in ("neg", "SLT", "SGE") and self.raw:
+        if step in (Step.NEG, Step.SLT, Step.SGE) and self.raw:
             args = tuple(self.canonical(a) for a in args)
-        key = (name, *(a.key if isinstance(a, Const | Buf) else
+        key = (step, *(a.key if isinstance(a, Const | Buf) else
                        ("x", id(a) if isinstance(a, np.ndarray) else repr(a)) for a in args))
         if key in self.memo:
             return self.memo[key]
-        if name == "MUL" and self.zero_rule and any(
+        if step is Step.MUL and self.zero_rule and any(
                 isinstance(a, Const) and a.value == 0 for a in args):
             result0: tuple[Value, ...] = (self.const(0.0),)  # §2.14.1.11: 0 * anything = +0
             self.memo[key] = result0
@@ -102,34 +105,76 @@ class Compiler:
             if getattr(fn, "__self__", None) is HARDWARE_SPEC:
                 fn = getattr(self.n, fn.__name__)  # fold with the software twin: same bits
             raw = fn(*(a.value if isinstance(a, Const) else a for a in args))
-            vals = tuple(raw) if nout > 1 else (raw,)
+            vals = tuple(raw) if step.outputs > 1 else (raw,)
             result: tuple[Value, ...] = tuple(Const(np.asarray(v)[()]) for v in vals)
         else:
-            result = tuple(self.new_buf() for _ in range(nout))
-            rz = getattr(fn, "__self__", None) is HARDWARE_SPEC and name != "canon"
+            bufs = tuple(self.new_buf() for _ in range(step.outputs))
+            rz = getattr(fn, "__self__", None) is HARDWARE_SPEC and step is not Step.CANON
             if rz:
-                self.raw.update(b.id for b in result)  # type: ignore[union-attr]
-            self.plan.ops.append(Op(fn, args, tuple(b.id for b in result),  # type: ignore[union-attr]
-                                    takes_out and nout == 1, name, rz))
+                self.raw.update(b.id for b in bufs)
+            if step is Step.ARL:
+                self.plan.int_bufs.update(b.id for b in bufs)
+            self.plan.ops.append(Op(step, fn, args, tuple(b.id for b in bufs), rz))
+            result = bufs
         self.memo[key] = result
         return result
 
-    def read(self, src: SrcReg, slot: int) -> Value:
-        """Swizzle slot ``slot`` of a source operand, negation applied."""
-        comp = src.swizzle[slot]
-        if src.file is RegFile.PARAM and not src.relative:
-            value: Value = self.const(self.constants[src.index, comp])
-        elif src.file is RegFile.PARAM:
-            value = self.relative(src.index, comp)
-        elif src.file is RegFile.ATTRIB:
-            value = self.attribute(src.index, comp)
-        else:
-            value = self.regs.get((src.file, src.index, comp),
-                                  self.defaults[RegFile.TEMP][comp])
-        if src.negate:
-            (value,) = self.emit("neg", self.n.neg, (value,))
-        return value
+    def _op(self, step: Step, *args: Any) -> Any:
+        """The policy's ``step`` (under spec on the hardware mode, its add/sub/mul) as a step."""
+        fn = getattr(self.arith if step.rounds else self.n, step.method)
+        out = self.emit(step, fn, args)
+        return out if step.outputs > 1 else out[0]
 
+    # -- the arithmetic (`vpasm.asm.semantics.Arithmetic`): mad and dot compose these ----------
+    def neg(self, x: Value) -> Value:
+        return self._op(Step.NEG, x)
+
+    def add(self, a: Value, b: Value) -> Value:
+        return self._op(Step.ADD, a, b)
+
+    def sub(self, a: Value, b: Value) -> Value:
+        return self._op(Step.SUB, a, b)
+
+    def mul(self, a: Value, b: Value) -> Value:
+        return self._op(Step.MUL, a, b)
+
+    def min(self, a: Value, b: Value) -> Value:
+        return self._op(Step.MIN, a, b)
+
+    def max(self, a: Value, b: Value) -> Value:
+        return self._op(Step.MAX, a, b)
+
+    def slt(self, a: Value, b: Value) -> Value:
+        return self._op(Step.SLT, a, b)
+
+    def sge(self, a: Value, b: Value) -> Value:
+        return self._op(Step.SGE, a, b)
+
+    def abs(self, x: Value) -> Value:
+        return self._op(Step.ABS, x)
+
+    def rcp(self, x: Value) -> Value:
+        return self._op(Step.RCP, x)
+
+    def rsq(self, x: Value) -> Value:
+        return self._op(Step.RSQ, x)
+
+    def rcc(self, x: Value) -> Value:
+        return self._op(Step.RCC, x)
+
+    def exp(self, x: Value) -> tuple[Value, ...]:
+        return self._op(Step.EXP, x)  # type: ignore[no-any-return]
+
+    def log(self, x: Value) -> tuple[Value, ...]:
+        return self._op(Step.LOG, x)  # type: ignore[no-any-return]
+
+    def lit(self, x: Value, y: Value, w: Value) -> tuple[Value, ...]:
+        return self._op(Step.LIT, x, y, w)  # type: ignore[no-any-return]
+
+    def arl(self, x: Value) -> Value:
+        return self._op(Step.ARL, x)
+
+    # -- the reads (`vpasm.asm.semantics.Reads`) -------------------------------------------
     def attribute(self, index: int, comp: int) -> Value:
         data = self.attributes[index]
         if comp >= data.shape[1]:  # not given: VertexAttrib{k}NV's 0 or 1 (§2.14.1.1)
@@ -143,98 +188,59 @@ class Compiler:
             self.memo[key] = (buf,)
         return self.memo[key][0]
 
-    def relative(self, offset: int, comp: int) -> Value:
-        table = self.constants
-        if isinstance(self.a0, Const):
-            addr = int(self.a0.value) + offset
-            inside = 0 <= addr < NUM_PARAMS
-            return self.const(table[addr, comp] if inside else 0.0)
+    def parameter(self, index: int, comp: int) -> Value:
+        return self.const(self.constants[index, comp])
+
+    def relative(self, a0: Value, offset: int, comp: int) -> Value:
         if comp not in self.columns:
-            self.columns[comp] = np.ascontiguousarray(table[:, comp])
-        return self.emit("gather", _gather, (self.a0, offset, self.columns[comp]))[0]
+            self.columns[comp] = np.ascontiguousarray(self.constants[:, comp])
+        return self.emit(Step.GATHER, gather, (a0, offset, self.columns[comp]))[0]
 
-    def mad(self, a: Value, b: Value, c: Value) -> Value:
-        """MAD as the policy defines it, add(mul(a, b), c): two steps, so that the product is
-        shared with other instructions and a zero factor folds away."""
-        prod = self.emit("MUL", self.arith.mul, (a, b), takes_out=True)[0]
-        return self.emit("ADD", self.arith.add, (prod, c), takes_out=True)[0]
+    def write_parameter(self, index: int, comp: int, value: Any) -> None:
+        raise InputError("vertex state programs run on the reference executor")
 
-    # -- instructions ---------------------------------------------------------------------
+    # -- the program ------------------------------------------------------------------------
     def compile(self, outputs: tuple[int, ...]) -> Plan:
-        masks = live_masks(self.program, outputs)
-        for ins, live in zip(self.program.instructions, masks, strict=True):
-            if not live:
-                continue
-            comps = ["xyzw".index(c) for c in live]
-            slots = needed_slots(ins, comps)
-            ops = [{s: self.read(src, s) for s in sorted(need)}
-                   for src, need in zip(ins.srcs, slots, strict=True)]
-            if ins.opcode == "ARL":
-                (self.a0,) = self.emit("arl", self.n.arl, (ops[0][0],))
-                if isinstance(self.a0, Buf):
-                    self.plan.int_bufs.add(self.a0.id)
-                continue
-            values = self.instruction(ins.opcode, ops, comps)
-            for c in comps:
-                self.regs[(ins.dst.file, ins.dst.index, c)] = values[c]
+        machine = Machine(self.program, self, self).run()
         plan = self.plan
         for o in outputs:
-            plan.results[o] = [self.canonical(self.regs.get((RegFile.OUTPUT, o, c),
-                                                            self.defaults[RegFile.OUTPUT][c]))
-                               for c in range(4)]
+            plan.results[o] = [self.canonical(v) for v in machine.outputs[o]]
+        prune(plan, self.const(0.0))
         return plan
 
-    def instruction(self, op: str, a: list[dict[int, Value]], comps: list[int]
-                    ) -> dict[int, Value]:
-        n, e, ar = self.n, self.emit, self.arith
-        one = self.const(1.0)
-        if op == "MOV":
-            return {c: a[0][c] for c in comps}
-        binary = {"MUL": (ar.mul, True), "ADD": (ar.add, True), "SUB": (ar.sub, True),
-                  "MIN": (n.min, False), "MAX": (n.max, False), "SLT": (n.slt, False),
-                  "SGE": (n.sge, False)}
-        if op in binary:
-            fn, takes_out = binary[op]
-            return {c: e(op, fn, (a[0][c], a[1][c]), takes_out=takes_out)[0] for c in comps}
-        if op == "MAD":
-            return {c: self.mad(a[0][c], a[1][c], a[2][c]) for c in comps}
-        if op == "ABS":
-            return {c: e("ABS", n.abs, (a[0][c],))[0] for c in comps}
-        if op in ("DP3", "DP4", "DPH"):
-            # The same left-to-right order as Numerics.dot: ((t0 + t1) + t2) + t3.
-            count = 4 if op == "DP4" else 3
-            acc = e("MUL", ar.mul, (a[0][0], a[1][0]), takes_out=True)[0]
-            for i in range(1, count):
-                prod = e("MUL", ar.mul, (a[0][i], a[1][i]), takes_out=True)[0]
-                acc = e("ADD", ar.add, (acc, prod), takes_out=True)[0]
-            if op == "DPH":
-                acc = e("ADD", ar.add, (acc, a[1][3]), takes_out=True)[0]
-            return dict.fromkeys(comps, acc)
-        if op in ("RCP", "RSQ", "RCC"):
-            fn = {"RCP": n.rcp, "RSQ": n.rsq, "RCC": n.rcc}[op]
-            return dict.fromkeys(comps, e(op, fn, (a[0][0],))[0])
-        if op in ("EXP", "LOG"):
-            fn = n.exp if op == "EXP" else n.log
-            q = e(op, fn, (a[0][0],), nout=3) if any(c < 3 for c in comps) else ()
-            return {c: (q[c] if c < 3 else one) for c in comps}
-        if op == "LIT":
-            out: dict[int, Value] = {0: one, 3: one}
-            if 1 in comps and 2 not in comps:  # destination.y needs only t.x
-                out[1] = e("LIT", n.lit, (a[0][0], self.const(0.0), self.const(0.0)), 2)[0]
-            elif 2 in comps:
-                ly, lz = e("LIT", n.lit, (a[0][0], a[0][1], a[0][3]), 2)
-                out[1], out[2] = ly, lz
-            return {c: out[c] for c in comps}
-        if op == "DST":
-            out = {0: one}
-            if 1 in comps:
-                out[1] = e("MUL", ar.mul, (a[0][1], a[1][1]), takes_out=True)[0]
-            if 2 in comps:
-                out[2] = a[0][2]
-            if 3 in comps:
-                out[3] = a[1][3]
-            return {c: out[c] for c in comps}
-        raise AssertionError(f"no SIMD lowering for {op}")
+
+def prune(plan: Plan, zero: Const) -> None:
+    """Keep only the steps and loads that the results need. (The definitions compute every
+    component of every instruction; what the requested outputs depend on, as `analysis` finds
+    it, is what stays.) A kept step's operands that its used outputs do not depend on become
+    ``zero``: LIT's t.y and t.w where only destination.y is used."""
+    need = {v.id for vals in plan.results.values() for v in vals if isinstance(v, Buf)}
+    kept: list[Op] = []
+    for op in reversed(plan.ops):
+        used = [k for k, b in enumerate(op.outs) if b in need]
+        if not used:
+            continue
+        deps = _operand_dependencies(op.step, len(op.args))
+        if deps is not None:
+            wanted = set().union(*(deps[k] for k in used))
+            op.args = tuple(a if k in wanted or not isinstance(a, Buf) else zero
+                            for k, a in enumerate(op.args))
+        need.update(a.id for a in op.args if isinstance(a, Buf))
+        kept.append(op)
+    plan.ops = kept[::-1]
+    plan.loads = [load for load in plan.loads if load[0] in need]
+    plan.int_bufs &= need
+
+
+@functools.cache
+def _operand_dependencies(step: Step, nargs: int) -> tuple[frozenset[int], ...] | None:
+    """For each output of a policy step, the operands it depends on (from the dependency
+    arithmetic); None for the machine's own steps, which need all of theirs."""
+    fn = getattr(DEPENDENCIES, step.method, None)
+    if fn is None:
+        return None
+    out = fn(*(frozenset({k}) for k in range(nargs)))
+    return tuple(out) if step.outputs > 1 else (out,)
 
 
 class _HardwareSpec:
@@ -286,13 +292,6 @@ class _HardwareSpec:
 
 
 HARDWARE_SPEC = _HardwareSpec()
-
-
-def _gather(a0: np.ndarray, offset: int, column: np.ndarray) -> np.ndarray:
-    # §2.14.1.9: relative reads outside 0..95 read 0 (A0 is already clamped by ARL).
-    addr = a0 + offset
-    inside = (addr >= 0) & (addr < NUM_PARAMS)
-    return np.where(inside, column[np.where(inside, addr, 0)], column.dtype.type(0))
 
 
 def allocate(plan: Plan) -> None:
@@ -361,7 +360,7 @@ class _Linked:
                 mode = op.rz
             args = tuple(ref(a) for a in op.args)
             outs = tuple(dest(b) for b in op.outs)
-            if op.takes_out:
+            if op.step.rounds:
                 self.steps.append(partial(op.fn, *args, out=outs[0]))
             elif len(outs) == 1:
                 self.steps.append(partial(_into, outs[0], op.fn, args))

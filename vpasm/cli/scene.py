@@ -17,11 +17,14 @@ _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """``WxH`` -> (W, H), each 1..8192 pixels (an argparse ``type``)."""
+    """``WxH`` -> (W, H), each 1..MAX_PICTURE_SIDE pixels, as [render].size (an argparse
+    ``type``)."""
+    from ..scene.files import MAX_PICTURE_SIDE
+
     m = _SIZE.match(text)
-    if not m or not all(1 <= int(g) <= 8192 for g in m.groups()):
+    if not m or not all(1 <= int(g) <= MAX_PICTURE_SIDE for g in m.groups()):
         raise argparse.ArgumentTypeError(f"{text!r}: write the size as WIDTHxHEIGHT, e.g. "
-                                         "640x480 (1 to 8192 pixels each)")
+                                         f"640x480 (1 to {MAX_PICTURE_SIDE} pixels each)")
     return int(m.group(1)), int(m.group(2))
 
 

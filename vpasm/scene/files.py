@@ -68,6 +68,7 @@ from .transforms import TRANSFORMS, look_at, ortho, perspective, rotate, scale, 
 SCENES: Final = shipped("examples", "scenes")
 
 __all__ = [
+    "MAX_PICTURE_SIDE",
     "SCENES",
     "SCENE_KEYS",
     "TABLES",
@@ -268,8 +269,9 @@ class VertexErrors(Protocol):
 # the tables and their keys: each key declared once
 # --------------------------------------------------------------------------------------------
 
-#: The largest side of a picture, in pixels, for [render].size and ``vpasm render --size``.
-MAX_PICTURE_SIDE: Final = 4096
+#: The largest side of a picture in pixels: [render].size, ``vpasm render --size`` and what
+#: `vpasm.scene.render.rasterize` draws (an 8192 x 8192 RGBA picture is 256 MiB).
+MAX_PICTURE_SIDE: Final = 8192
 
 _POSITIVE: Final = number(above=0.0)
 _SUBDIVISIONS: Final = integer(1, 4096)
@@ -534,7 +536,14 @@ def _read_program(top: Table, spec: str, base: Path) -> tuple[Program, str]:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
         text = data.decode("latin-1")
-    return parse(text, spec), spec
+    program = parse(text, spec)
+    if program.is_state_program:
+        # NV_vertex_program: ExecuteProgramNV runs a state program once, on c[] alone; it
+        # has no vertex to read or o[] to write, so it cannot be what draws a scene.
+        top.fail("program", f"{spec} is a vertex state program (!!VSP1.0), which runs once to "
+                 "update c[] (ExecuteProgramNV), not per vertex: a state program cannot be a "
+                 "scene's program; give a !!VP1.0 or !!VP1.1 program")
+    return program, spec
 
 
 def _read_camera(t: Table) -> SceneCamera:
@@ -879,9 +888,10 @@ def scene_from_dict(data: Mapping[str, Any], name: str = "<scene>",
 
 
 def loads_scene(text: str, name: str = "<scene>", base: str | Path = ".") -> Scene:
-    """Read a scene from TOML text."""
+    """Read a scene from TOML text (a leading UTF-8 byte order mark, which editors on Windows
+    write and tomllib refuses, is skipped)."""
     try:
-        data = tomllib.loads(text)
+        data = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{name}: not valid TOML: {exc}") from None
     return scene_from_dict(data, name, base)

@@ -4,9 +4,13 @@ none of them imports the command line for it."""
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 import tempfile
 from pathlib import Path
+
+from .asm.errors import InputError
 
 _PACKAGE = Path(__file__).resolve().parent
 #: The source checkout vpasm runs from, or None when it is installed (a wheel): the folder
@@ -26,18 +30,77 @@ def shipped(*parts: str) -> Path:
 
 
 def write_atomic(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename, so a
-    reader never sees half a file and a failure leaves the old file as it was."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
+    """Write ``data`` to ``path`` so that a reader never sees half a file, keeping what the path
+    already is; anything that stops the write is one `InputError` naming the path (a
+    read-only or immutable folder, a folder as the path, a missing folder), and no temporary
+    file is left behind.
+
+    * A new file: written to a temporary file in the same folder, then renamed into place
+      (atomic). Its mode is what a plain ``open()`` would give (0o666 less the umask).
+    * An existing regular file: symbolic links are followed, so the file they point at is
+      rewritten and the link stays a link. The file keeps its mode (and owner and group, where
+      they can be set). It is replaced atomically the same way, unless it has other hard links
+      or an owner the temporary file cannot be given: then it is rewritten in place (which
+      keeps the links and the owner, but a crash mid-write leaves it partly written), because a
+      rename would make it a different file. A read-only file is refused, as ``open()`` would.
+    * An existing file that is not a regular file (``/dev/null``, a FIFO): written directly.
+    """
+    shown = str(path)
+    real = Path(os.path.realpath(path))
+    try:
+        st: os.stat_result | None = real.stat()
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise InputError(f"cannot write {shown}: {exc.strerror or exc}") from None
+    try:
+        if st is None:
+            _replace(real, data, None)
+        elif stat.S_ISDIR(st.st_mode):
+            raise InputError(f"cannot write {shown}: it is a folder")
+        elif not stat.S_ISREG(st.st_mode):
+            with open(real, "wb") as f:
+                f.write(data)
+        elif not os.access(real, os.W_OK):
+            raise InputError(f"cannot write {shown}: the file is read-only")
+        elif st.st_nlink > 1 or not _replace(real, data, st):
+            with open(real, "wb") as f:
+                f.write(data)
+    except OSError as exc:
+        parent = Path(path).parent
+        if isinstance(exc, FileNotFoundError) and not real.parent.is_dir():
+            raise InputError(f"cannot write {shown}: folder {parent} does not exist") from None
+        if isinstance(exc, NotADirectoryError):
+            raise InputError(f"cannot write {shown}: {parent} is not a folder") from None
+        where = (f" (folder {parent})" if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS)
+                 else "")
+        raise InputError(f"cannot write {shown}: {exc.strerror or exc}{where}") from None
+
+
+def _replace(real: Path, data: bytes, st: os.stat_result | None) -> bool:
+    """Write through a temporary file and rename it to ``real``, with the mode, owner and group
+    of ``st`` (the file being replaced) or a new file's mode. False, with nothing changed, when
+    the owner or group cannot be kept."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", dir=real.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-        # mkstemp makes the file private; give it the mode a plain open() would have.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        if st is None:
+            # mkstemp makes the file private; give it the mode a plain open() would have.
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
+        else:
+            tmp_st = os.stat(tmp)
+            if (tmp_st.st_uid, tmp_st.st_gid) != (st.st_uid, st.st_gid):
+                try:
+                    os.chown(tmp, st.st_uid, st.st_gid)
+                except PermissionError:
+                    Path(tmp).unlink(missing_ok=True)
+                    return False
+            os.chmod(tmp, stat.S_IMODE(st.st_mode))
+        os.replace(tmp, real)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    return True

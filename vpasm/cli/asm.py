@@ -10,72 +10,103 @@ from collections.abc import Sequence
 
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from .. import check, parse
 from .._io import write_atomic
 from ..asm import analysis
-from ..asm.errors import ProgramError
+from ..asm.errors import ProgramError, escape_text, render_all
+from ..asm.ir import Program
 from ..asm.isa import OUTPUT_INDEX
 from ..asm.printer import format_program
-from .common import EXIT_FAIL, EXIT_OK, UsageError, read_source
+from ..asm.text import to_bytes
+from .common import (
+    EXIT_FAIL,
+    EXIT_OK,
+    EXIT_USAGE,
+    STDIN,
+    UsageError,
+    display_name,
+    read_source,
+)
 
 # ------------------------------------------------------------------------------ commands
 
 def cmd_check(args: argparse.Namespace, out: Console) -> int:
-    reports = []
+    """Check every file; one that cannot be read is reported (one line on stderr, an entry
+    with its "error" under --json) and the others are still checked."""
+    reports: list[dict[str, object]] = []
     status = EXIT_OK
+    if args.files.count(STDIN) > 1:
+        raise UsageError("- (standard input) can be given only once")
     for path in args.files:
-        source = read_source(path)
-        diagnostics = check(source, path)
+        name = display_name(path)
+        try:
+            source = read_source(path)
+        except UsageError as exc:
+            status = EXIT_USAGE
+            reports.append({"file": name, "valid": False, "error_position": -1,
+                            "error": str(exc), "diagnostics": []})
+            print(f"vpasm: error: {exc}", file=sys.stderr)
+            continue
+        diagnostics = check(source, name)
         if diagnostics:
-            status = EXIT_FAIL
-        reports.append({"file": path, "valid": not diagnostics,
+            status = max(status, EXIT_FAIL)
+        reports.append({"file": name, "valid": not diagnostics,
                         "error_position": diagnostics[0].offset if diagnostics else -1,
                         "diagnostics": [d.as_dict() for d in diagnostics]})
         if not args.json:
-            for d in diagnostics:
-                print(d.render(source, path))
-            if not diagnostics and not args.quiet:
-                print(f"{path}: ok")
+            if diagnostics:
+                print(render_all(diagnostics, source, name))
+            elif not args.quiet:
+                print(f"{escape_text(name)}: ok")
     if args.json:
         print(json.dumps(reports, indent=2))
     return status
 
 
-def cmd_fmt(args: argparse.Namespace, out: Console) -> int:
-    source = read_source(args.file)
+def _load(path: str) -> tuple[str, Program | None]:
+    """(the text, the program or None after printing its diagnostics to stderr)."""
+    source = read_source(path)
     try:
-        program = parse(source, args.file)
+        return source, parse(source, display_name(path))
     except ProgramError as exc:
         print(exc.render(), file=sys.stderr)
+        return source, None
+
+
+def cmd_fmt(args: argparse.Namespace, out: Console) -> int:
+    if args.in_place and args.file == STDIN:
+        raise UsageError("fmt -i rewrites a file; standard input (-) has none to rewrite")
+    source, program = _load(args.file)
+    if program is None:
         return EXIT_FAIL
     text = format_program(program, comments=not args.strip_comments)
     if args.check:
         if text == source:
             return EXIT_OK
+        name = display_name(args.file)
         sys.stderr.writelines(difflib.unified_diff(
             source.splitlines(keepends=True), text.splitlines(keepends=True),
-            args.file, f"{args.file} (canonical)"))
+            name, f"{name} (canonical)"))
         return EXIT_FAIL
     if args.in_place:
         if text != source:
-            write_atomic(args.file, text.encode("utf-8"))
+            write_atomic(args.file, to_bytes(text))
         return EXIT_OK
-    sys.stdout.write(text)
+    # The program's own bytes (a comment that is not UTF-8 stays as it was).
+    sys.stdout.flush()
+    sys.stdout.buffer.write(to_bytes(text))
+    sys.stdout.buffer.flush()
     return EXIT_OK
 
 
 def cmd_info(args: argparse.Namespace, out: Console) -> int:
-    source = read_source(args.file)
-    try:
-        program = parse(source, args.file)
-    except ProgramError as exc:
-        print(exc.render(), file=sys.stderr)
+    wanted = _output_indices(args.outputs) if args.outputs else None
+    _, program = _load(args.file)
+    if program is None:
         return EXIT_FAIL
     u = analysis.usage(program)
-    wanted = None
-    if args.outputs:
-        wanted = _output_indices(args.outputs)
     masks = analysis.live_masks(program, wanted)
     dead = [n for n, m in enumerate(masks) if not m]
     partial = [(n, ins.dst.mask, m) for n, (ins, m) in enumerate(
@@ -84,7 +115,7 @@ def cmd_info(args: argparse.Namespace, out: Console) -> int:
     for ins in program.instructions:
         counts[ins.opcode] = counts.get(ins.opcode, 0) + 1
     info = {
-        "file": args.file,
+        "file": display_name(args.file),
         "version": program.version.value,
         "options": list(program.options),
         "instructions": len(program.instructions),
@@ -105,7 +136,8 @@ def cmd_info(args: argparse.Namespace, out: Console) -> int:
     if args.json:
         print(json.dumps(info, indent=2))
         return EXIT_OK
-    table = Table(title=f"{args.file}", show_header=False, box=None)
+    # A Text, not a str: a file name is not rich markup.
+    table = Table(title=Text(escape_text(display_name(args.file))), show_header=False, box=None)
     table.add_column("what", style="bold")
     table.add_column("value")
     for key, value in info.items():
@@ -143,12 +175,12 @@ def _output_indices(names: Sequence[str]) -> list[int]:
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """Register check, fmt and info."""
     c = sub.add_parser("check", help="check programs against every load-time rule")
-    c.add_argument("files", nargs="+", metavar="FILE")
+    c.add_argument("files", nargs="+", metavar="FILE", help="a .vp file, or - for standard input")
     c.add_argument("--json", action="store_true", help="print the diagnostics as JSON")
     c.add_argument("-q", "--quiet", action="store_true", help="say nothing for valid files")
     c.set_defaults(func=cmd_check)
     f = sub.add_parser("fmt", help="print a program in canonical form")
-    f.add_argument("file", metavar="FILE")
+    f.add_argument("file", metavar="FILE", help="a .vp file, or - for standard input")
     g = f.add_mutually_exclusive_group()
     g.add_argument("--check", action="store_true",
                    help="change nothing; exit 1 (with a diff) if FILE is not canonical")
@@ -156,7 +188,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--strip-comments", action="store_true", help="drop comments")
     f.set_defaults(func=cmd_fmt)
     i = sub.add_parser("info", help="registers, constants, outputs and dead code of a program")
-    i.add_argument("file", metavar="FILE")
+    i.add_argument("file", metavar="FILE", help="a .vp file, or - for standard input")
     i.add_argument("--outputs", action="append", metavar="NAMES",
                    help="judge dead code for these outputs only (e.g. HPOS,COL0)")
     i.add_argument("--json", action="store_true")

@@ -3,26 +3,35 @@ file. Its own module so that the command modules import it and not the entry poi
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ..asm.errors import VPError
+from ..asm.text import source_text
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+#: The FILE argument that means standard input, and the name diagnostics give it.
+STDIN, STDIN_NAME = "-", "<stdin>"
 
 
 class UsageError(VPError):
     """A problem with the command line itself (exit status 2)."""
 
 
+def display_name(path: str) -> str:
+    """The name a program file goes by in messages: ``<stdin>`` for ``-``."""
+    return STDIN_NAME if path == STDIN else path
+
+
 def read_source(path: str) -> str:
-    """A program file's text (a `UsageError` naming the file where it cannot be read)."""
+    """A program file's text, ``-`` for standard input (a `UsageError` naming the file where it
+    cannot be read). The bytes become text by the assembler's one rule (vpasm.asm.text: UTF-8,
+    a byte that is not UTF-8 kept as a PEP 383 escape), so offsets are the file's bytes and
+    ``fmt -i`` writes a comment's bytes back unchanged."""
     try:
-        data = Path(path).read_bytes()
+        data = sys.stdin.buffer.read() if path == STDIN else Path(path).read_bytes()
+    except IsADirectoryError:
+        raise UsageError(f"{path}: cannot read: it is a folder") from None
     except OSError as exc:
-        raise UsageError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    # Programs are ASCII (§2.14.1.7), but comments may hold anything: read UTF-8 where the file
-    # is UTF-8 (columns then count characters), else latin-1 (one character per byte).
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        return data.decode("latin-1")
+        raise UsageError(f"{display_name(path)}: cannot read: {exc.strerror or exc}") from None
+    return source_text(data)

@@ -4,8 +4,11 @@ sub-commands and turns vpasm's errors into one line and an exit status."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
+from importlib import metadata
+from typing import NoReturn
 
 from rich.console import Console
 
@@ -14,13 +17,31 @@ from . import asm, run, scene
 from .common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, UsageError
 
 
+def version() -> str:
+    """The installed vpasm's version (the package metadata pyproject.toml's version becomes)."""
+    try:
+        return metadata.version("vpasm")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage mistake reported as the one line every other error gets (argparse
+    prints the whole usage first), and the command's --help named for the rest."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"vpasm: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="vpasm", description="Assemble, check and run "
-                                "NV_vertex_program vertex programs.")
+    p = _Parser(prog="vpasm", description="Assemble, check and run NV_vertex_program vertex "
+                "programs.")
+    p.add_argument("--version", action="version", version=f"vpasm {version()}")
     sub = p.add_subparsers(dest="command", required=True)
     for module in (asm, run, scene):
         module.add_commands(sub)
     return p
+
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
@@ -37,7 +58,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except VPError as exc:
         print(f"vpasm: error: {exc}", file=sys.stderr)
         return EXIT_FAIL
+    except KeyboardInterrupt:
+        print("vpasm: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
+        # The reader went away (vpasm ... | head): stop quietly, and keep Python's flush at
+        # exit from reporting the same broken pipe.
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
         return EXIT_OK
 
 

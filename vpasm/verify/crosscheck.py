@@ -10,11 +10,12 @@ from typing import Any
 
 import numpy as np
 
+from ..asm.errors import InputError
 from ..asm.ir import DstReg, Instruction, Program, RegFile, SrcReg
 from ..asm.isa import OUTPUT_INDEX, OUTPUT_NAMES
 from ..asm.printer import format_instruction
 from ..sim.backends import RunInputs, get_executor
-from ..sim.runtime import ProgramLike, as_program, prepare
+from ..sim.runtime import ProgramLike, as_program, check_memory, prepare, vertex_count
 from .tolerance import output_bounds
 
 SPECIALS = np.array([0.0, -0.0, 1.0, -1.0, 2.0**-130, -(2.0**-130), 3.4028235e38, -3.4028235e38,
@@ -65,6 +66,7 @@ class SideReport:
     worst_output: str | None
     ratio: float  # worst |difference| / bound (above 1: beyond tolerance)
     parting: str | None = None  # first instruction where the two sides part, at worst vertex
+    inputs: dict[str, list[float]] = field(default_factory=dict)  # at the worst vertex
 
     @property
     def ok(self) -> bool:
@@ -76,7 +78,8 @@ class CrossReport:
     program: str
     n: int
     sides: list[SideReport]
-    inputs: dict[str, list[float]] = field(default_factory=dict)  # worst vertex inputs
+    #: The worst vertex's inputs: of the first side beyond tolerance, else of the first side.
+    inputs: dict[str, list[float]] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -87,7 +90,7 @@ class CrossReport:
                 "worst_vertex_inputs": self.inputs,
                 "sides": [{"numerics": s.numerics, "ok": s.ok, "worst_vertex": s.worst_vertex,
                            "worst_output": s.worst_output, "ratio": s.ratio,
-                           "parting": s.parting,
+                           "parting": s.parting, "worst_vertex_inputs": s.inputs,
                            "outputs": [o.__dict__ for o in s.outputs]} for s in self.sides]}
 
 
@@ -108,14 +111,34 @@ def crosscheck(program: ProgramLike, attributes: Mapping[int | str, Any] | None 
                outputs: Iterable[int | str] | None = None, policies: tuple[str, ...] = (
                    "fast", "spec"), name: str = "<program>", locate: bool = True
                ) -> CrossReport:
-    """simd vs gl under each policy, per output register, on given or random inputs."""
+    """simd vs gl under each policy, per output register, on given or random inputs.
+
+    Without ``attributes``, ``n`` vertices of random attributes (and random constants unless
+    ``constants`` is given); with attributes, their vertex count, or ``n`` when every one is a
+    single value. ``policies`` are spec and/or fast (gl computes in float32: not exact)."""
     prog = as_program(program)
-    if attributes is None and constants is None:
-        attributes, constants = random_inputs(prog, n, seed, extremes)
+    n = vertex_count(n)
+    for policy in policies:
+        if policy not in ("spec", "fast"):
+            raise InputError(f"crosscheck policy {policy!r}: gl runs spec or fast (float32)")
+    if attributes is None:
+        count: int | None = None  # the random arrays' n
+        check_memory(memory_needed(prog, n, policies, outputs, random=True),
+                     f"a crosscheck of {n} vertices")
+        attributes, random_constants = random_inputs(prog, n, seed, extremes)
+        if constants is None:
+            constants = random_constants
+    else:
+        count = None if _per_vertex(attributes) else n
     sides = []
     worst_inputs: dict[str, list[float]] = {}
+    n_run = count if count is not None else 0
     for policy in policies:
-        inputs = prepare(prog, attributes, constants, outputs, policy)
+        inputs = prepare(prog, attributes, constants, outputs, policy, count)
+        n_run = inputs.n
+        if policy == policies[0]:
+            check_memory(memory_needed(prog, inputs.n, policies, inputs.outputs),
+                         f"a crosscheck of {inputs.n} vertices")
         ours = get_executor("simd")(inputs)
         theirs = get_executor("gl")(inputs)
         bounds, _ = output_bounds(inputs)
@@ -136,15 +159,53 @@ def crosscheck(program: ProgramLike, attributes: Mapping[int | str, Any] | None 
                 float(tol.max()) if tol.size else 0.0,
                 int((~np.isfinite(bounds[o])).any(axis=1).sum())))
         side = SideReport(policy, reports, worst[1], worst[2], worst[0])
-        if worst[1] is not None and (not side.ok or not worst_inputs):
-            worst_inputs = {f"v[{k}]": np.asarray(a[worst[1] if a.shape[0] > 1 else 0],
-                                                  dtype=np.float64).tolist()
-                            for k, a in inputs.attributes.items()}
+        if worst[1] is not None:
+            side.inputs = {f"v[{k}]": np.asarray(a[worst[1] if a.shape[0] > 1 else 0],
+                                                 dtype=np.float64).tolist()
+                           for k, a in inputs.attributes.items()}
+            if not side.ok or not worst_inputs:
+                worst_inputs = side.inputs
         if worst[1] is not None and locate and not side.ok:
             side.parting = first_parting(inputs, worst[1])
         sides.append(side)
-    n_run = prepare(prog, attributes, constants, outputs).n if not policies else inputs.n
+    if not policies:
+        n_run = prepare(prog, attributes, constants, outputs, n=count).n
     return CrossReport(name, n_run, sides, worst_inputs)
+
+
+def _per_vertex(attributes: Any) -> bool:
+    """Whether any attribute is (n, k) per-vertex data (else all are single values, which a
+    crosscheck of n vertices repeats); a malformed one counts, for prepare to report."""
+    if not isinstance(attributes, Mapping):
+        return True
+    try:
+        return any(np.ndim(v) == 2 for v in attributes.values())
+    except (TypeError, ValueError):
+        return True
+
+
+def memory_needed(program: Program, n: int, policies: tuple[str, ...],
+                  outputs: Iterable[int | str] | None = None, random: bool = False) -> int:
+    """Bytes a crosscheck of ``n`` vertices allocates, roughly and on the high side: random
+    attributes (float32, drawn in float64), and for one policy at a time both sides' outputs,
+    the tolerance model (a value and an error bound in float64 for every register component
+    it computes, and their temporaries) and the comparison's float64 temporaries. Measured
+    with tracemalloc on the shipped programs, the real peak is 0.75-0.85 of this."""
+    if not policies:
+        return 0
+    used = {s.index for i in program.instructions for s in i.srcs
+            if s.file is RegFile.ATTRIB}
+    temps = {i.dst.index for i in program.instructions if i.dst.file is RegFile.TEMP}
+    if outputs is None:
+        count = len({i.dst.index for i in program.instructions if i.dst.file is RegFile.OUTPUT})
+    else:
+        count = len(list(outputs))
+    row = 4 * n  # components of one (n, 4) array
+    needed = (row * 4 * len(used) + row * 8) if random else 0
+    needed += row * 4 * 2 * count  # simd and gl outputs (float32)
+    needed += row * 32 * (len(temps) + len(used) + count + 2)  # the bounds machine
+    needed += row * 8 * 10 * count  # compare(): float64 copies, differences, ratios, masks
+    return needed
 
 
 def first_parting(inputs: RunInputs, vertex: int) -> str | None:

@@ -62,8 +62,7 @@ def test_run_jit_choice_gives_the_same_bits(arrays: dict[str, Path], tmp_path: P
 @pytest.mark.parametrize(("extra", "message"), [
     (["--attr", "NRML=SHORT"], "different vertex counts"),
     (["--attr", "NRML=WIDE"], "k = 1..4"),
-    (["--attr", "NRML=/nonexistent.npy"], "no such file"),
-    (["--const", "c[4]=nan,0,0,0"], "NaN"),
+    (["--const", "c[4]=1e40,0,0,0"], "beyond float32's range"),  # NaN is taken (§11)
     (["--const", "c[96]=1"], "c[0] to c[95]"),
     (["--const", "c[4]=1,2,3,4,5"], "1 to 4 numbers"),
     (["--attr", "BOGUS=1,2"], "unknown vertex attribute"),

@@ -70,8 +70,14 @@ def lecture_lighting(out_dir: Path, depth: int = 6) -> dict[str, np.ndarray]:
              normals=sphere.normals, constants=constants.astype(np.float32))
     target = out_dir / "lecture_lighting.npz"
     write_atomic(target, buf.getvalue())
-    print(f"wrote {target.relative_to(ROOT) if target.is_relative_to(ROOT) else target}")
+    print(f"wrote {shown(target)}")
     return spec
+
+
+def shown(path: Path) -> str:
+    """How the main job names a file it wrote: relative to the project (or the working
+    folder when installed), so that every line names its file the same way."""
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
 
 def main() -> int:
@@ -81,13 +87,13 @@ def main() -> int:
     status = check_programs()
     print("lecture lighting program over the SphereShading sphere:")
     lecture_lighting(ROOT / "out")
+    picture = ROOT / "out" / "sphere_shading.png"
     try:
-        print(render_sphere_shading(ROOT / "out" / "sphere_shading.png"))
+        print(render_sphere_shading(picture, shown=shown(picture)))
     except VPError as exc:  # no OpenGL here: say so, do the rest
-        print(f"could not render out/sphere_shading.png: {exc}")
+        print(f"could not render {shown(picture)}: {exc}")
         status = 1
-    print("lighting validation of the lecture program (examples/scenes/lecture.toml):")
-    summary = lecture_validation_summary()
+    summary = lecture_validation_summary()  # its first line says what it validates
     print(summary)
     return 1 if status or "FAIL" in summary else 0
 

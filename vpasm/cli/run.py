@@ -1,11 +1,17 @@
-"""``vpasm run`` and ``vpasm trace``: run a program from the command line."""
+"""``vpasm run``, ``vpasm trace`` and ``vpasm crosscheck``: run a program from the command line.
+
+Inputs follow the API's rules (spec/ISA.md §11); a file named on the command line that cannot
+be read exits 2 like any other usage mistake, a wrong value in it 1. ``--json`` is strict JSON
+(`json_text`: NaN and infinities as strings)."""
 
 from __future__ import annotations
 
 import argparse
 import io
 import json
+import math
 import re
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -15,9 +21,17 @@ from rich.table import Table
 
 from .. import parse
 from ..asm.errors import InputError
-from ..sim.runtime import attribute_index, run
+from ..sim.runtime import (
+    attribute_index,
+    check_memory,
+    constants_array,
+    memory_needed,
+    numbers,
+    prepare,
+    run,
+)
 from ..sim.tracing import check_finite, trace
-from .common import read_source
+from .common import UsageError, read_source
 
 _CONST = re.compile(r"^\s*(?:c\[\s*(\d+)\s*\]|(\d+))\s*=\s*(.+)$")
 
@@ -29,19 +43,41 @@ def _numbers(text: str, what: str) -> list[float]:
         raise InputError(f"{what}: {text!r} is not a comma-separated list of numbers") from None
     if not 1 <= len(values) <= 4:
         raise InputError(f"{what}: expected 1 to 4 numbers, got {len(values)}")
+    numbers(values, what)  # the API's rules: a finite value beyond float32 is refused
     return values
 
 
+_NPY_MAGIC, _ZIP_MAGIC = b"\x93NUMPY", b"PK\x03\x04"
+
+
 def load_array(path: str, what: str) -> np.ndarray:
+    """A .npy file of numbers. A file that cannot be read is a `UsageError` (exit 2, like a
+    missing program); a file that is not a plain .npy array of numbers an `InputError`."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{what}: no such file {path!r}")
+    try:
+        with p.open("rb") as f:
+            head = f.read(len(_NPY_MAGIC))
+    except OSError as exc:
+        if p.is_dir():
+            raise UsageError(f"{what}: {path!r} is a folder, not a .npy file") from None
+        if isinstance(exc, FileNotFoundError):
+            raise UsageError(f"{what}: no such file {path!r}") from None
+        raise UsageError(f"{what}: cannot read {path!r}: {exc.strerror or exc}") from None
+    if head.startswith(_ZIP_MAGIC):
+        raise InputError(f"{what}: {path!r} is an .npz archive; give one .npy array")
+    if head != _NPY_MAGIC:
+        # np.load would try it as a pickle and talk about allow_pickle: say what it is not.
+        raise InputError(f"{what}: {path!r} is not a .npy file (it does not start with NumPy's "
+                         "header); save the array with numpy.save, e.g. np.save('x.npy', "
+                         "np.loadtxt('x.csv', delimiter=','))")
     try:
         data = np.load(p, allow_pickle=False)
-    except (OSError, ValueError) as exc:
+    except ValueError as exc:
+        if "pickle" in str(exc):  # an object array: .npy stores those as pickles
+            raise InputError(f"{what}: {path!r} holds Python objects, not numbers") from None
         raise InputError(f"{what}: cannot read {path!r} as a .npy array ({exc})") from None
-    if isinstance(data, np.lib.npyio.NpzFile):
-        raise InputError(f"{what}: {path!r} is an .npz archive; give one .npy array")
+    except OSError as exc:
+        raise InputError(f"{what}: cannot read {path!r} as a .npy array ({exc})") from None
     if data.dtype.kind not in "fiu":
         raise InputError(f"{what}: {path!r} holds {data.dtype} values, not numbers")
     return data
@@ -56,7 +92,7 @@ def parse_attributes(items: list[str] | None) -> dict[int, Any]:
         index = attribute_index(name)
         if index in out:
             raise InputError(f"--attr {name}: given twice")
-        if value.endswith(".npy") or Path(value).is_file():
+        if value.endswith(".npy") or Path(value).exists():
             out[index] = load_array(value, f"--attr {name}")
         else:
             out[index] = np.array(_numbers(value, f"--attr {name}"))
@@ -64,12 +100,12 @@ def parse_attributes(items: list[str] | None) -> dict[int, Any]:
 
 
 def parse_constants(table: str | None, items: list[str] | None) -> np.ndarray:
+    """The (96, 4) program parameters: ``--constants FILE.npy`` (all 96 rows, the API's
+    rule), then each ``--const c[N]=x,y,z,w`` over it. NaN and ±Inf are taken, like the API
+    takes them (spec/ISA.md §11)."""
     consts = np.zeros((96, 4))
     if table:
-        data = load_array(table, "--constants")
-        if data.ndim != 2 or data.shape[1] != 4 or not 1 <= data.shape[0] <= 96:
-            raise InputError(f"--constants: expected a (96, 4) array, got shape {data.shape}")
-        consts[: data.shape[0]] = data
+        consts = constants_array(load_array(table, "--constants"), f"--constants {table}")
     for item in items or []:
         m = _CONST.match(item)
         if not m:
@@ -79,10 +115,38 @@ def parse_constants(table: str | None, items: list[str] | None) -> np.ndarray:
             raise InputError(f"--const {item!r}: program parameters are c[0] to c[95]")
         values = _numbers(m.group(3), f"--const c[{index}]")
         consts[index, : len(values)] = values
-    bad = np.argwhere(np.isnan(consts))
-    if len(bad):
-        raise InputError(f"c[{bad[0][0]}] holds NaN; give program parameters as numbers")
     return consts
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with every float JSON can hold as it is, and NaN / ±Inf as the strings
+    "NaN", "Infinity", "-Infinity" (the names JavaScript's Number() reads back)."""
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _json_safe(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
+    return value
+
+
+def json_text(doc: Any) -> str:
+    """Strict JSON for ``--json`` (see `_json_safe`; ``allow_nan=False`` holds it to that)."""
+    return json.dumps(_json_safe(doc), indent=2, allow_nan=False)
+
+
+def _column_stats(a: np.ndarray) -> tuple[list[Any], list[Any]]:
+    """Per-component min and max ignoring NaN: NaN where a component is NaN at every vertex,
+    None (JSON null) where there are no vertices. No All-NaN warning: it is an answer."""
+    if not a.shape[0]:
+        return [None] * a.shape[1], [None] * a.shape[1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmin(a, 0).tolist(), np.nanmax(a, 0).tolist()
 
 
 def _program(path: str) -> Any:
@@ -92,6 +156,14 @@ def _program(path: str) -> Any:
 def cmd_run(args: argparse.Namespace, out: Console) -> int:
     from .._io import write_atomic
 
+    if args.out:
+        target = Path(args.out)
+        if target.suffix != ".npz":
+            raise InputError(f"--out {args.out!r}: the output is an .npz archive")
+        if target.is_dir():
+            raise InputError(f"--out {args.out!r} is a folder")
+        if not target.resolve().parent.is_dir():
+            raise InputError(f"--out {args.out!r}: no such folder")
     program = _program(args.file)
     attributes = parse_attributes(args.attr)
     constants = parse_constants(args.constants, args.const)
@@ -101,10 +173,14 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
         options["threads"] = args.threads
     if args.jit:
         options["jit"] = args.jit
-    if args.out and Path(args.out).suffix != ".npz":
-        raise InputError(f"--out {args.out!r}: the output is an .npz archive")
-    if args.out and not Path(args.out).resolve().parent.is_dir():
-        raise InputError(f"--out {args.out!r}: no such folder")
+    # The run checks its own memory; the archive is built in memory and then written (two
+    # more copies of the outputs): refuse before running what could not be written.
+    inputs = prepare(program, attributes, constants, outputs, args.numerics, args.vertices)
+    needed = memory_needed(inputs, args.backend)
+    if args.out:
+        needed += 2 * memory_needed(inputs, "simd")
+    check_memory(needed, f"{inputs.n} vertices on {args.backend}"
+                 + (f" written to {args.out}" if args.out else ""))
     if args.check_finite:
         report = check_finite(program, attributes, constants, outputs, args.numerics,
                               args.backend, args.vertices, **options)
@@ -118,12 +194,13 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
         np.savez(buf, **results)
         write_atomic(args.out, buf.getvalue())
     if args.json:
-        doc: dict[str, Any] = {name: {"shape": list(a.shape), "min": np.nanmin(a, 0).tolist(),
-                                      "max": np.nanmax(a, 0).tolist()}
-                               for name, a in results.items() if a.size}
+        doc: dict[str, Any] = {}
+        for name, a in results.items():
+            lo, hi = _column_stats(a)
+            doc[name] = {"shape": list(a.shape), "min": lo, "max": hi}
         if report is not None:
             doc["non_finite"] = report.counts
-        print(json.dumps(doc, indent=2))
+        print(json_text(doc))
     else:
         n = next(iter(results.values())).shape[0] if results else 0
         table = Table(title=f"{args.file}: {n} vertices, numerics {args.numerics}, "
@@ -131,11 +208,10 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
         for col in ("output", "min (x y z w)", "max (x y z w)", "vertex 0"):
             table.add_column(col)
         def fmt(v: Any) -> str:
-            return " ".join(f"{x:.6g}" for x in v)
+            return " ".join("-" if x is None else f"{x:.6g}" for x in v)
 
         for name, a in results.items():
-            with np.errstate(all="ignore"):
-                lo, hi = (np.nanmin(a, 0), np.nanmax(a, 0)) if n else ([], [])
+            lo, hi = _column_stats(a)
             table.add_row(name, fmt(lo), fmt(hi), fmt(a[0]) if n else "-")
         out.print(table)
         if args.out:
@@ -156,7 +232,7 @@ def cmd_trace(args: argparse.Namespace, out: Console) -> int:
     constants = parse_constants(args.constants, args.const)
     steps = trace(program, attributes, constants, args.numerics)
     if args.json:
-        print(json.dumps([s.as_dict() for s in steps], indent=2))
+        print(json_text([s.as_dict() for s in steps]))
         return 0
     table = Table(title=f"{args.file} (numerics {args.numerics})")
     for col in ("line", "instruction", "operands (after swizzle, negation)", "result",
@@ -213,18 +289,15 @@ def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
     from ..verify.crosscheck import crosscheck
 
     program = _program(args.file)
-    given = bool(args.attr or args.const or args.constants)
-    attributes = parse_attributes(args.attr) if given else None
-    constants = parse_constants(args.constants, args.const) if given else None
-    if given and attributes is not None:
-        n_given = {np.shape(a)[0] for a in attributes.values() if np.ndim(a) == 2}
-        if not n_given:  # one value per attribute: replicate it --vertices times
-            attributes = {k: np.tile(np.atleast_1d(v), (args.vertices, 1))
-                          for k, v in attributes.items()}
+    # Only what is given is fixed: without --attr the attributes are random (--vertices of
+    # them) even when --const or --constants fix the parameters.
+    attributes = parse_attributes(args.attr) if args.attr else None
+    constants = (parse_constants(args.constants, args.const)
+                 if args.const or args.constants else None)
     report = crosscheck(program, attributes, constants, n=args.vertices, seed=args.seed,
                         extremes=args.extremes, name=args.file)
     if args.json:
-        print(json.dumps(report.as_dict(), indent=2))
+        print(json_text(report.as_dict()))
         return 0 if report.ok else 1
     for side in report.sides:
         table = Table(title=f"{args.file}: simd vs gl, numerics {side.numerics}, "
@@ -242,9 +315,10 @@ def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
                       f"{side.ratio:.3g} of its tolerance)")
             if side.parting:
                 out.print(f"  first instruction where the sides part: {side.parting}")
-    if report.inputs:
-        out.print("worst vertex inputs: " + "; ".join(
-            f"{k} = ({', '.join(f'{x:.9g}' for x in v)})" for k, v in report.inputs.items()))
+            if side.inputs:  # under its own table: each side has its own worst vertex
+                out.print("  its inputs: " + "; ".join(
+                    f"{k} = ({', '.join(f'{x:.9g}' for x in v)})"
+                    for k, v in side.inputs.items()))
     out.print("[green]within tolerance[/green]" if report.ok else "[red]beyond tolerance[/red]")
     return 0 if report.ok else 1
 

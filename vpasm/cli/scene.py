@@ -1,17 +1,19 @@
 """``vpasm render``, ``vpasm validate-lighting`` and ``vpasm layouts``: scene files from the
 command line (`add_commands` registers them on vpasm's sub-command parser; ``python -m
-vpasm.cli.scene ...`` runs them on their own)."""
+vpasm.cli.scene ...`` runs them on their own). A scene file that cannot be read exits 2, like
+a program file; a mistake in it 1."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import re
 from typing import Any
 
 from rich.console import Console
 
 from ..asm.errors import InputError
+from .common import UsageError
+from .run import json_text
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
 
@@ -28,6 +30,33 @@ def parse_size(text: str) -> tuple[int, int]:
     return int(m.group(1)), int(m.group(2))
 
 
+def parse_samples(text: str) -> int:
+    """``--samples``: 0 (no multisampling) or a power of two up to 16, the values a scene's
+    ``[render].samples`` takes (an argparse ``type``; what the GL offers is checked when
+    drawing)."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if not 0 <= n <= 16 or n & (n - 1):
+        raise argparse.ArgumentTypeError(f"{text!r}: samples per pixel are 0 (none) or a "
+                                         "power of two up to 16 (1, 2, 4, 8, 16)")
+    return n
+
+
+def _load_scene(path: str) -> Any:
+    """The scene at ``path``; a file that cannot be read is a `UsageError` (exit 2)."""
+    from ..scene.files import SceneError, load_scene
+
+    try:
+        return load_scene(path)
+    except SceneError as exc:
+        # load_scene's own "cannot read" (the file itself, not one it names) comes from OSError.
+        if isinstance(exc.__context__, OSError) and str(exc).startswith(f"{path}: cannot read"):
+            raise UsageError(str(exc)) from None
+        raise
+
+
 def _check_png(path: str, what: str) -> None:
     from pathlib import Path
 
@@ -41,11 +70,10 @@ def _check_png(path: str, what: str) -> None:
 
 
 def cmd_render(args: argparse.Namespace, out: Console) -> int:
-    from ..scene.files import load_scene
     from ..scene.render import compare_backends, render_scene, write_png
 
     _check_png(args.output, "-o")
-    scene = load_scene(args.scene)
+    scene = _load_scene(args.scene)
     if args.size:
         scene = scene.resized(args.size)
     w, h = scene.render.size
@@ -69,13 +97,12 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
 
 
 def cmd_validate_lighting(args: argparse.Namespace, out: Console) -> int:
-    from ..scene.files import load_scene
     from ..scene.render import error_image, write_png
     from ..verify.lighting import validate_lighting
 
     if args.error_image:
         _check_png(args.error_image, "--error-image")
-    scene = load_scene(args.scene)
+    scene = _load_scene(args.scene)
     report = validate_lighting(scene, args.backend, args.numerics)
     if args.error_image:
         write_png(args.error_image, error_image(scene, report))
@@ -88,7 +115,7 @@ def cmd_validate_lighting(args: argparse.Namespace, out: Console) -> int:
             "mean_error": report.mean_error, "max_tolerance": report.max_tolerance,
             "worst": {k: getattr(w, k) for k in w.__dataclass_fields__},
         }
-        print(json.dumps(doc, indent=2))
+        print(json_text(doc))
     else:
         print(report.summary())
         if args.error_image:
@@ -121,8 +148,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd",
                    help="the executor that runs the vertex program (default simd)")
     r.add_argument("--numerics", choices=("spec", "fast", "exact"), default="spec")
-    r.add_argument("--samples", type=int, metavar="N",
-                   help="multisampling (0 none; default: the scene's [render].samples)")
+    r.add_argument("--samples", type=parse_samples, metavar="N",
+                   help="multisampling: 0 (none) or 1, 2, 4, 8, 16 samples per pixel "
+                   "(default: the scene's [render].samples)")
     r.add_argument("--compare", action="store_true",
                    help="also render with the gl backend; OUT.png gets both pictures and "
                    "their difference, and the max pixel difference is printed")
@@ -141,4 +169,4 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     la.set_defaults(func=cmd_layouts)
 
 
-__all__ = ["add_commands", "parse_size"]
+__all__ = ["add_commands", "parse_samples", "parse_size"]

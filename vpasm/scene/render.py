@@ -138,6 +138,12 @@ def rasterize(items: Sequence[DrawItem], size: tuple[int, int], *,
     width, height = (int(size[0]), int(size[1]))
     if not (1 <= width <= 8192 and 1 <= height <= 8192):
         raise InputError(f"picture size {width}x{height}: each side must be 1 to 8192 pixels")
+    if (isinstance(samples, bool) or not isinstance(samples, int | np.integer) or samples < 0
+            or samples & (samples - 1)):
+        # GL takes 0 or a power of two (moderngl: "the number of samples is invalid").
+        raise InputError(f"samples={samples!r}: multisampling takes 0 (none) or a power of "
+                         "two (1, 2, 4, ...) samples per pixel")
+    samples = int(samples)
     ctx, lock = _gl()
     with lock:
         if samples > ctx.max_samples:
@@ -377,10 +383,10 @@ def error_image(scene: Scene, report: LightingReport, size: tuple[int, int] | No
 
 
 def render_sphere_shading(path: str | Path, size: tuple[int, int] | None = None,
-                          backend: str = "simd") -> str:
+                          backend: str = "simd", shown: str | None = None) -> str:
     """The SphereShading.c picture (constant | wire frame | interpolative, lit by the lecture
     program; examples/scenes/sphere_shading.toml) written to ``path`` as PNG; returns a line
-    saying what was written."""
+    saying what was written, naming the file ``shown`` (default: ``path``)."""
     from .files import SCENES, load_scene
 
     scene = load_scene(SCENES / "sphere_shading.toml")
@@ -388,6 +394,6 @@ def render_sphere_shading(path: str | Path, size: tuple[int, int] | None = None,
     write_png(path, result.image)
     h, w = result.image.shape[:2]
     vertices = sum(o.mesh.vertex_count for o in scene.objects)
-    return (f"wrote {path} ({w}x{h}: {len(scene.objects)} spheres, {vertices} vertices through "
-            f"{Path(scene.program_name).name} on {backend})")
+    return (f"wrote {shown or path} ({w}x{h}: {len(scene.objects)} spheres, {vertices} "
+            f"vertices through {Path(scene.program_name).name} on {backend})")
 

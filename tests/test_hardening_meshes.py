@@ -107,3 +107,27 @@ def test_mesh_file_every_bad_file_is_one_error(tmp_path: Path, name: str, data: 
         read_mesh_file(tmp_path / name, name=repr(name))
     text = str(info.value)
     assert text.startswith(repr(name)) and message in text and "\n" not in text
+
+
+def test_readme_none_layout_scene_loads(tmp_path: Path) -> None:
+    """Issue 11: the README did not document [constants], [[track]], the none layout or
+    [mesh] path. Its example of all four loads and does what it says."""
+    import tomllib
+
+    readme = (ROOT / "README.md").read_text()
+    block = next(b for b in re.findall(r"```toml\n(.*?)```", readme, re.S)
+                 if 'layout = "none"' in b)
+    data = tomllib.loads(block)
+    assert data["program"] == "../../programs/transform_divide.vp"
+    (tmp_path / "bunny.obj").write_text(SQUARE_OBJ)  # its mesh, beside the scene file
+    data["program"] = str(ROOT / "programs" / "transform_divide.vp")
+    scene = scene_from_dict(data, "readme.toml", tmp_path)
+    obj = scene.objects[0]
+    assert obj.mesh.vertex_count == 4
+    c = scene.constants(obj)
+    assert c[40].tolist() == [0.5, 0.5, 0.5, 1.0]
+    mvp = scene.projection @ scene.view @ obj.model
+    np.testing.assert_allclose(c[20:24], mvp, rtol=1e-6, atol=1e-7)  # rows c[20..23]
+    hpos = scene.run(obj)["HPOS"]
+    expected = np.c_[obj.mesh.positions, np.ones(4)] @ mvp.T
+    np.testing.assert_allclose(hpos, expected, rtol=1e-5, atol=1e-6)

@@ -269,6 +269,11 @@ def test_crosscheck_vertices_with_constants(work: Path, capsys: pytest.CaptureFi
     assert main(["crosscheck", "rcp.vp", "--vertices", "300", "--attr", "OPOS=pos.npy",
                  "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["vertices"] == 2  # the file's count
+    # --json is strict JSON here too, extremes (NaN, Inf inputs) included.
+    assert main(["crosscheck", "rcp.vp", "--vertices", "300", "--extremes", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out,
+                     parse_constant=lambda c: pytest.fail(f"bare {c} in the JSON"))
+    assert doc["vertices"] == 300
 
 
 @pytest.mark.gl

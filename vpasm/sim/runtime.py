@@ -31,7 +31,7 @@ ProgramLike = Program | str | bytes
 DEFAULT_ATTRIBUTE = (0.0, 0.0, 0.0, 1.0)
 #: The smallest float64 magnitude that float32 rounds to Inf: 2^128 - 2^103, halfway between
 #: FLT_MAX and 2^128 (a tie rounds to the even neighbour, 2^128, i.e. Inf).
-_F32_OVERFLOW = 2.0**128 - 2.0**103
+_F32_OVERFLOW = float.fromhex("0x1.ffffffp+127")
 _DIGITS = re.compile(r"[0-9]+")  # register numbers are ASCII digits (not "²" or "٠")
 
 

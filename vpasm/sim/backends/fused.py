@@ -429,6 +429,12 @@ def _module(lowered: Lowered) -> tuple[Callable[..., None], bool]:
     return namespace["kernel"], False
 
 
+def forget() -> None:
+    """Drop the kernels compiled in this process (see simd.forget)."""
+    with _LOCK:
+        _KERNELS.clear()
+
+
 def kernel(lowered: Lowered) -> Callable[..., None]:
     """The compiled kernel for ``lowered`` (compiled once per process, kept; numba compiles
     each new combination of attribute dtypes and layouts on first use)."""

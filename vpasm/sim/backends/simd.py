@@ -466,6 +466,17 @@ def _tier(plan: Plan, inputs: RunInputs) -> Any:
     return plan.fused if plan.fused and fused.accepts(plan.fused, inputs) else None
 
 
+def forget() -> None:
+    """Drop every plan and kernel this process keeps in memory (numba's disk cache stays), so
+    that the next run pays what a new process pays: for measuring one-off costs."""
+    from . import fused
+
+    with _PLANS_LOCK:
+        _PLANS.clear()
+        _HOT.clear()
+    fused.forget()
+
+
 def default_threads() -> int:
     """The CPUs this process may run on (its affinity mask where the OS has one)."""
     try:

@@ -380,12 +380,14 @@ def measure(w: Workload, vertices: int = 1 << 18, runs: int = 5, threads: int | 
         raise InputError(f"{w.name}: no vertices to measure on")
     threads = threads or simd.default_threads()
     unavailable: dict[str, str] = {}
-    gl_ok = True
+    gl_ok, gl_info = True, None
     try:
         from ..sim.backends.glsl import gl_available
 
         ok, why = gl_available()
-        if not ok:
+        if ok:
+            gl_info = why  # the renderer and GL version (Mesa's, for llvmpipe)
+        else:
             gl_ok, unavailable["gl"] = False, why
     except Exception as exc:  # a missing moderngl or EGL: the GL rows are left out, said once
         gl_ok, unavailable["gl"] = False, f"{type(exc).__name__}: {exc}"
@@ -464,7 +466,7 @@ def measure(w: Workload, vertices: int = 1 << 18, runs: int = 5, threads: int | 
         if masks:
             stack = np.stack(masks)
             disagreements[o] = int((stack.any(axis=0) & ~stack.all(axis=0)).sum())
-    return Report(w.name, w.outputs, vertices, w.sample, machine(), rows,
+    return Report(w.name, w.outputs, vertices, w.sample, {**machine(), "gl": gl_info}, rows,
                   requirement, extremes, ex_n, disagreements, unavailable, defects)
 
 

@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test bench accuracy lint system-deps clean
+.PHONY: run test bench fuzz accuracy lint system-deps clean
 
 run: $(STAMP) system-deps
 	$(PY) -m vpasm.cli.mainjob
@@ -20,6 +20,13 @@ bench: $(STAMP) system-deps
 	$(PY) tests/bench/summary.py out/bench.json
 	$(PY) tests/bench/interleaved.py
 	$(PY) tests/bench/interleaved.py
+	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds --benchmark-sort=name tests/bench/bench_check.py
+
+# The assembler's fuzz targets (tests/test_fuzz.py) for FUZZ_EXAMPLES inputs in all, with
+# hypothesis' count of the inputs each target ran (about half an hour for the million).
+FUZZ_EXAMPLES ?= 1000000
+fuzz: $(STAMP)
+	VPASM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -p no:cacheprovider --hypothesis-show-statistics tests/test_fuzz.py
 
 # vpasm.sim.fmath's accuracy: exhaustive over float32, sampled over float64 (minutes; not in CI).
 accuracy: $(STAMP)

@@ -110,3 +110,26 @@ def test_crosscheck_cli(capsys: pytest.CaptureFixture[str]) -> None:
     assert doc["ok"] and {s["numerics"] for s in doc["sides"]} == {"fast", "spec"}
     assert main(["crosscheck", str(LECTURE), "--attr", "OPOS=1,2,3,1", "--attr", "NRML=0,0,1",
                  "--const", "c[38]=5", "--vertices", "4"]) == 0
+
+
+ARL_TIMES_ZERO = """!!VP1.0
+ARL A0.x, v[TEX1].x;
+MOV R0, c[A0.x+1];
+MUL o[TEX0], R0, v[WGHT].x;
+MOV o[HPOS], v[OPOS];
+END"""
+
+
+def test_crosscheck_arl_near_an_integer_times_zero_is_unbounded() -> None:
+    """A0 may be -1 (floor of a kept denormal) or 0 (llvmpipe flushes it), so R0 is c[0] = Inf
+    on one side and c[1] = 1 on the other; 0 * Inf is NaN on a side that multiplies as IEEE
+    does (fast, GL) and +0 under spec. The bound must stay unbounded through the MUL by an
+    exact 0, not become 0, and a NaN against a number shows as an infinite difference."""
+    attrs = {"TEX1": (-1e-40, 0, 0, 0), "WGHT": (0, 0, 0, 0)}
+    consts = {0: (np.inf, 1, 1, 1), 1: (1, 1, 1, 1)}
+    report = cc.crosscheck(ARL_TIMES_ZERO, attrs, consts, n=16)
+    assert report.ok, report.as_dict()
+    fast = next(s for s in report.sides if s.numerics == "fast")
+    tex0 = next(o for o in fast.outputs if o.name == "TEX0")
+    assert tex0.unbounded == 16 and tex0.beyond == 0
+    assert tex0.max_abs == np.inf  # simd's NaN against GL's 0, not "0"

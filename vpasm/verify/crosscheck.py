@@ -145,7 +145,6 @@ def crosscheck(program: ProgramLike, attributes: Mapping[int | str, Any] | None 
         reports, worst = [], (0.0, None, None)
         for o in inputs.outputs:
             diff, ulp, beyond = compare(ours[o], theirs[o], bounds[o])
-            finite = diff[np.isfinite(diff)]
             tol = bounds[o][np.isfinite(bounds[o])]
             with np.errstate(all="ignore"):
                 ratio = np.where(diff == 0, 0.0, diff / bounds[o])
@@ -154,7 +153,8 @@ def crosscheck(program: ProgramLike, attributes: Mapping[int | str, Any] | None 
                 v = int(np.argmax(ratio.max(axis=1)))
                 worst = (float(ratio.max()), v, OUTPUT_NAMES[o])
             reports.append(OutputReport(
-                OUTPUT_NAMES[o], float(finite.max()) if finite.size else 0.0,
+                # inf where the sides disagree on a non-finite value (NaN against 0, say)
+                OUTPUT_NAMES[o], float(diff.max()) if diff.size else 0.0,
                 int(ulp.max()) if ulp.size else 0, int(beyond.any(axis=1).sum()),
                 float(tol.max()) if tol.size else 0.0,
                 int((~np.isfinite(bounds[o])).any(axis=1).sum())))

@@ -68,9 +68,15 @@ def _mul(a: Bounded, b: Bounded) -> Bounded:
     with np.errstate(all="ignore"):
         v = a.v * b.v
         e = np.abs(a.v) * b.e + np.abs(b.v) * a.e + a.e * b.e + _rho(v)
-        exact_zero = ((a.v == 0) & (a.e == 0)) | ((b.v == 0) & (b.e == 0))
-        v = np.where(exact_zero, 0.0, v)  # §2.14.1.11: 0 * x = 0 on both sides
-        e = np.where(exact_zero, 0.0, e)
+        zero_a, zero_b = (a.v == 0) & (a.e == 0), (b.v == 0) & (b.e == 0)
+        exact_zero = zero_a | zero_b
+        v = np.where(exact_zero, 0.0, v)  # §2.14.1.11: 0 * x = 0 ...
+        # ... but a side that multiplies as IEEE does (fast, GL) gives NaN for 0 * Inf: where
+        # the other factor is or may be non-finite, the product is unbounded.
+        tame_a = np.isfinite(a.v) & np.isfinite(a.e)
+        tame_b = np.isfinite(b.v) & np.isfinite(b.e)
+        tame = np.where(zero_a, tame_b, True) & np.where(zero_b, tame_a, True)
+        e = np.where(exact_zero, np.where(tame, 0.0, INF), e)
     return _finish(v, e)
 
 

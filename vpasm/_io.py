@@ -48,12 +48,10 @@ def write_atomic(path: str | Path, data: bytes) -> None:
     shown = str(path)
     real = Path(os.path.realpath(path))
     try:
-        st: os.stat_result | None = real.stat()
-    except FileNotFoundError:
-        st = None
-    except OSError as exc:
-        raise InputError(f"cannot write {shown}: {exc.strerror or exc}") from None
-    try:
+        try:
+            st: os.stat_result | None = real.stat()
+        except FileNotFoundError:
+            st = None
         if st is None:
             _replace(real, data, None)
         elif stat.S_ISDIR(st.st_mode):

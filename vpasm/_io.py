@@ -46,7 +46,10 @@ def write_atomic(path: str | Path, data: bytes) -> None:
     * An existing file that is not a regular file (``/dev/null``, a FIFO): written directly.
     """
     shown = str(path)
-    real = Path(os.path.realpath(path))
+    try:
+        real = Path(os.path.realpath(path))
+    except ValueError as exc:  # a NUL in the name
+        raise InputError(f"cannot write {shown!r}: {exc}") from None
     try:
         try:
             st: os.stat_result | None = real.stat()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..asm.errors import VPError
+from ..asm.errors import VPError, escape_text
 from ..asm.text import source_text
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
@@ -28,10 +28,13 @@ def read_source(path: str) -> str:
     cannot be read). The bytes become text by the assembler's one rule (vpasm.asm.text: UTF-8,
     a byte that is not UTF-8 kept as a PEP 383 escape), so offsets are the file's bytes and
     ``fmt -i`` writes a comment's bytes back unchanged."""
+    name = escape_text(display_name(path))
     try:
         data = sys.stdin.buffer.read() if path == STDIN else Path(path).read_bytes()
     except IsADirectoryError:
-        raise UsageError(f"{path}: cannot read: it is a folder") from None
+        raise UsageError(f"{name}: cannot read: it is a folder") from None
     except OSError as exc:
-        raise UsageError(f"{display_name(path)}: cannot read: {exc.strerror or exc}") from None
+        raise UsageError(f"{name}: cannot read: {exc.strerror or exc}") from None
+    except ValueError as exc:  # a NUL in the name
+        raise UsageError(f"{name}: cannot read: {exc}") from None
     return source_text(data)

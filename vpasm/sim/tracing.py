@@ -74,23 +74,25 @@ def _trace_inputs(program: Any, attributes: dict[int, np.ndarray], constants: np
     rows = {k: v[:1] for k, v in attributes.items()}
     m = machine(program, 1, rows, constants, policy)
     steps: list[TraceStep] = []
-    before: dict[str, Vector | int] = {}
 
-    def record(step: Executed) -> None:
+    def record(step: Executed, operands: tuple[Vector, ...], before: Vector | int) -> None:
         ins = step.instruction
         name = "A0.x" if ins.opcode == "ARL" else ins.dst.register_text()
         after = _snapshot(m, ins.dst.file, ins.dst.index)
-        changed = {name: (before["value"], after)} if before["value"] != after else {}
+        changed = {name: (before, after)} if before != after else {}
         result = int(np.asarray(step.result).reshape(-1)[0]) if ins.opcode == "ARL" \
             else _vec(step.result)
-        steps.append(TraceStep(step.index, ins.span.line, format_instruction(ins),
-                               tuple(_vec(o) for o in step.operands), result, ins.dst.mask,
-                               changed))
+        steps.append(TraceStep(step.index, ins.span.line, format_instruction(ins), operands,
+                               result, ins.dst.mask, changed))
 
     with nm.quiet():
         for k, ins in enumerate(program.instructions):
-            before["value"] = _snapshot(m, ins.dst.file, ins.dst.index)
-            record(m.step(k, ins))
+            before = _snapshot(m, ins.dst.file, ins.dst.index)
+            # The operands as the instruction reads them, copied to floats before it runs: a
+            # destination that is also a plain source (DP3 R3, R0, R3) must show the value
+            # read, not the one written, however the machine stores its registers.
+            operands = tuple(_vec(m.read(s)) for s in ins.srcs)
+            record(m.step(k, ins), operands, before)
     return steps
 
 

@@ -203,6 +203,27 @@ def test_errors_before_the_limit_are_still_reported() -> None:
     assert codes(text) == ["temp-out-of-range", "param-out-of-range", "too-many-instructions"]
 
 
+def test_repeated_options_are_read_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A !!VP1.1 text of many plain repeats of its option is valid, and lark reads one."""
+    seen: list[str] = []
+    lark = parser._lark()
+    real = lark.parse
+    monkeypatch.setattr(lark, "parse", lambda text, *a, **k: seen.append(text) or real(
+        text, *a, **k))
+    repeats = "OPTION NV_position_invariant;  # again\n" * 1000
+    text = "!!VP1.1\n" + repeats + "MOV o[COL0], v[0];\nEND\n"
+    assert vpasm.check(text) == []
+    assert seen[-1].count("OPTION") == 1 and len(seen[-1]) == len(text)
+    assert seen[-1].count("# again") == 1000  # comments stay where they were
+    # What still has something to say is still said, where it stands.
+    assert codes("!!VP1.1\n" + repeats + "OPTION NV_other;\nMOV o[COL0], v[0];\nEND\n") == [
+        "unknown-option"]
+    assert codes("!!VP1.1\n" + repeats + "MOV o[COL0], v[0];\nOPTION NV_position_invariant;"
+                 "\nEND\n") == ["misplaced-option"]
+    assert codes("!!VP1.0\n" + repeats + "MOV o[HPOS], v[0];\nEND\n") == [
+        "option-not-allowed"] * 1000
+
+
 def test_long_suffixes_stop_at_eight_letters() -> None:
     """The grammar bounds a suffix's tokens, so one statement cannot hold millions."""
     assert codes("!!VP1.0 MOV o[HPOS], v[0].x y z w x; END") == ["bad-swizzle"]

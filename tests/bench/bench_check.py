@@ -1,9 +1,9 @@
 """Benchmarks (pytest-benchmark) of checking long programs, each at 1 MB and 10 MB, so that the
 two medians show the cost is linear in the length (issue 11): a text far over the instruction
 limit (the 66.7 s / 2.4 GB case before), a non-ASCII text with many diagnostics (quadratic
-before), a valid program of mostly comment lines, a syntax error at the very end of a long
-program, and rendering a diagnostic on a 5 MB line. Run by ``make bench``; never part of the
-unit test run (no timed assertions there)."""
+before), a valid program of mostly comment lines, one of a repeated option, a syntax error at
+the very end of a long program, and rendering a diagnostic on a 5 MB line. Run by ``make
+bench``; never part of the unit test run (no timed assertions there)."""
 
 from __future__ import annotations
 
@@ -43,9 +43,16 @@ def syntax_error_at_end(size: int) -> str:
     return "!!VP1.0\n" + ("MOV o[HPOS], v[0];" + gap) * 100
 
 
+def repeated_options(size: int) -> str:
+    """A valid !!VP1.1 program of one option repeated (the grammar allows any number)."""
+    return _repeat("!!VP1.1\n", "OPTION NV_position_invariant;\n", "MOV o[COL0], v[0];\nEND\n",
+                   size)
+
+
 CASES: dict[str, Callable[[int], str]] = {
     "over_the_limit": over_the_limit, "non_ascii_many_diagnostics": non_ascii_many_diagnostics,
     "comment_lines": comment_lines, "syntax_error_at_end": syntax_error_at_end,
+    "repeated_options": repeated_options,
 }
 
 
@@ -55,7 +62,7 @@ def test_check(benchmark, case: str, size: int) -> None:  # type: ignore[no-unty
     text = CASES[case](size)
     benchmark.extra_info.update(bytes=len(text.encode()))
     diagnostics = benchmark.pedantic(vpasm.check, (text,), rounds=5, iterations=1)
-    assert diagnostics or case == "comment_lines"
+    assert bool(diagnostics) == (case not in ("comment_lines", "repeated_options"))
 
 
 @pytest.mark.parametrize("size", [5 * MB])

@@ -70,8 +70,14 @@ _HEADERS = tuple(v.value for v in Version)
 _MAX_DIGITS = 9
 #: Instructions parsed at most: one past the larger limit, enough to judge every limit.
 _KEEP = MAX_INSTRUCTIONS + 1
-_STATEMENT = re.compile(r"#[^\n\r]*|;")
-_OPTION_AHEAD = re.compile(r"(?:[ \t\r\n]|#[^\n\r]*)*OPTION(?![A-Za-z0-9_])")
+# One statement up to its ';', comments skipped; possessive (Python 3.11), so that a long run
+# of text costs one pass and no backtracking state.
+_STATEMENT = re.compile(r"(?:[^;#]++|#[^\n\r]*+)*+;")
+_OPTION_AHEAD = re.compile(r"(?:[ \t\r\n]++|#[^\n\r]*+)*+OPTION(?![A-Za-z0-9_])")
+# The option statements of a !!VP1.1 program, the plain repeats of its one option among them.
+_SIMPLE_OPTION = r"OPTION[ \t]++NV_position_invariant[ \t]*+;"
+_OPTION_REGION = re.compile(rf"(?:[ \t\r\n]++|#[^\n\r]*+|{_SIMPLE_OPTION})*+")
+_OPTION_OR_COMMENT = re.compile(rf"#[^\n\r]*+|{_SIMPLE_OPTION}")
 
 
 def clip(text: str, limit: int = 24) -> str:
@@ -115,17 +121,36 @@ def _cut(text: str) -> tuple[int, int] | None:
     if header is None:
         return None  # lark stops at the first token
     start, n = len(header), 0
-    for m in _STATEMENT.finditer(text, start):
-        if m.group() != ";":
-            continue
+    while n < _KEEP:
+        m = _STATEMENT.match(text, start)  # match, not search: a failure costs one pass
+        if m is None:
+            return None
         if not _OPTION_AHEAD.match(text, start):
             n += 1
         start = m.end()
-        if n == _KEEP:
-            rest = text[start:]
-            more = (_COMMENT.sub("", rest) if "#" in rest else rest).count(";")
-            return start, n + more
-    return None
+    rest = text[start:]
+    return start, n + (_COMMENT.sub("", rest) if "#" in rest else rest).count(";")
+
+
+def _blank_repeated_options(text: str) -> str:
+    """``text`` with the plain repeats of ``OPTION NV_position_invariant;`` at the start of a
+    !!VP1.1 program (after the first) turned into spaces. The VP1.1 grammar allows any number
+    of them and each means nothing new, so lark need not read them: a text of a million is then
+    as quick to check as one. Positions do not move (a repeat has no line break in it)."""
+    if not text.startswith(Version.VP11.value) or text.count("OPTION") < 8:
+        return text
+    start = len(Version.VP11.value)
+    region = _OPTION_REGION.match(text, start)
+    assert region is not None  # the pattern matches the empty string
+    parts, last, seen = [], start, False
+    for m in _OPTION_OR_COMMENT.finditer(text, start, region.end()):
+        if m.group().startswith("#"):
+            continue
+        if seen:
+            parts += [text[last:m.start()], " " * (m.end() - m.start())]
+            last = m.end()
+        seen = True
+    return text[:start] + "".join(parts) + text[last:] if parts else text
 
 
 def _parse(text: str, pos: Positions, filename: str, comments: bool
@@ -146,6 +171,7 @@ def _parse(text: str, pos: Positions, filename: str, comments: bool
     # Past the limit, the statements that follow are counted, not parsed: END stands in for
     # them, so that lark sees a whole program.
     head = text if cut is None else text[:cut[0]] + "END"
+    head = _blank_repeated_options(head)
     try:
         tree = _lark().parse(head)
     except UnexpectedInput as exc:

@@ -65,6 +65,7 @@ _OPCODE_TERMINALS = {"ARLOP", "VECTOROP", "SCALAROP", "BINOP", "TRIOP"}
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _COMMENT = re.compile(r"#[^\n\r]*")
 _HEADERS = tuple(v.value for v in Version)
+_NOT_COMPONENT = re.compile(f"[^{COMPONENTS}]")
 #: A number with more significant digits than this is out of range for every register file
 #: (and is not converted: Python refuses int() of more than 4300 digits).
 _MAX_DIGITS = 9
@@ -383,12 +384,12 @@ class _Builder:
         text = "".join(str(t) for t in parts)
         span = self.token(parts[0], parts[-1])
         for tok in parts:
-            bad = next((i for i, ch in enumerate(str(tok)) if ch not in COMPONENTS), None)
+            bad = _NOT_COMPONENT.search(str(tok))
             if bad is not None:
                 # The caret goes under the first letter that is not a component ('k' in .yzkw).
                 assert tok.start_pos is not None
-                at = tok.start_pos + bad
-                self.error("bad-component", f"{str(tok)[bad]!r} is not a component: "
+                at = tok.start_pos + bad.start()
+                self.error("bad-component", f"{bad.group()!r} is not a component: "
                            "components are x, y, z and w", self.pos.span(at, at + 1))
                 return None
         return text, span

@@ -198,6 +198,18 @@ def test_over_the_limit_with_options_counts_instructions_only() -> None:
     assert "at most 124 instructions; this one has 300" in d.message
 
 
+@pytest.mark.parametrize("option", ["OPTIONNV_position_invariant;", "OPTION#c\nX;",
+                                    "OPTIONX;"])
+def test_over_the_limit_a_glued_option_is_no_instruction(option: str) -> None:
+    """The count of instructions agrees with the lexer, which reads OPTION glued to a name as
+    the keyword (this was an IndexError)."""
+    for header in ("!!VP1.0", "!!VP1.1"):
+        text = f"{header} {option}" + "MOV o[COL0], v[0]; MOV o[HPOS], v[0];" * 100 + "END"
+        diagnostics = vpasm.check(text)
+        assert diagnostics[-1].code == "too-many-instructions"
+        assert diagnostics[-1].message.endswith("this one has 200")
+
+
 def test_errors_before_the_limit_are_still_reported() -> None:
     text = "!!VP1.0\nMOV R12, c[96];\n" + "MOV o[HPOS], v[0];\n" * 1000 + "MOV R13, R0;\nEND\n"
     assert codes(text) == ["temp-out-of-range", "param-out-of-range", "too-many-instructions"]

@@ -74,7 +74,9 @@ _KEEP = MAX_INSTRUCTIONS + 1
 # One statement up to its ';', comments skipped; possessive (Python 3.11), so that a long run
 # of text costs one pass and no backtracking state.
 _STATEMENT = re.compile(r"(?:[^;#]++|#[^\n\r]*+)*+;")
-_OPTION_AHEAD = re.compile(r"(?:[ \t\r\n]++|#[^\n\r]*+)*+OPTION(?![A-Za-z0-9_])")
+# At a statement's start the lexer reads "OPTION" as the keyword whatever follows ("OPTIONX;"
+# is OPTION and the name X), so this must not ask for a word boundary.
+_OPTION_AHEAD = re.compile(r"(?:[ \t\r\n]++|#[^\n\r]*+)*+OPTION")
 # The option statements of a !!VP1.1 program, the plain repeats of its one option among them.
 _SIMPLE_OPTION = r"OPTION[ \t]++NV_position_invariant[ \t]*+;"
 _OPTION_REGION = re.compile(rf"(?:[ \t\r\n]++|#[^\n\r]*+|{_SIMPLE_OPTION})*+")

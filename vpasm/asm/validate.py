@@ -46,11 +46,12 @@ def validate(program: Program, *, instruction_count: int | None = None) -> list[
     count = len(program.instructions) if instruction_count is None else instruction_count
     if count > limit:
         # Known as soon as the first instruction past the limit is read: point at it.
-        extra = program.instructions[limit]
+        at = (program.instructions[limit].span if len(program.instructions) > limit
+              else program.end_span)
         what = "a position-invariant program" if program.position_invariant else "a program"
         out.append(_diag("too-many-instructions",
                          f"{what} may have at most {limit} instructions; this one has "
-                         f"{count}", extra.span))
+                         f"{count}", at))
     if instruction_count is not None:
         return out
     # The remaining rules are known only after the whole program was scanned: §2.14.1.7 puts

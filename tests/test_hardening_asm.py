@@ -205,9 +205,8 @@ def test_over_the_limit_a_glued_option_is_no_instruction(option: str) -> None:
     the keyword (this was an IndexError)."""
     for header in ("!!VP1.0", "!!VP1.1"):
         text = f"{header} {option}" + "MOV o[COL0], v[0]; MOV o[HPOS], v[0];" * 100 + "END"
-        diagnostics = vpasm.check(text)
-        assert diagnostics[-1].code == "too-many-instructions"
-        assert diagnostics[-1].message.endswith("this one has 200")
+        (d,) = [d for d in vpasm.check(text) if d.code == "too-many-instructions"]
+        assert d.message.endswith("this one has 200")
 
 
 def test_errors_before_the_limit_are_still_reported() -> None:

@@ -7,9 +7,13 @@ from __future__ import annotations
 
 import argparse
 import re
+import time
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.table import Table
 
 from ..asm.errors import InputError
 from .common import UsageError
@@ -44,12 +48,13 @@ def parse_samples(text: str) -> int:
     return n
 
 
-def _load_scene(path: str) -> Any:
-    """The scene at ``path``; a file that cannot be read is a `UsageError` (exit 2)."""
+def _load_scene(path: str, load: Callable[[str], Any] | None = None) -> Any:
+    """The scene at ``path`` (or ``load(path)``, which reads it); a file that cannot be read
+    is a `UsageError` (exit 2)."""
     from ..scene.files import SceneError, load_scene
 
     try:
-        return load_scene(path)
+        return (load or load_scene)(path)
     except SceneError as exc:
         # load_scene's own "cannot read" (the file itself, not one it names) comes from OSError.
         if isinstance(exc.__context__, OSError) and str(exc).startswith(f"{path}: cannot read"):
@@ -96,10 +101,121 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
     return 0
 
 
+def parse_jobs(text: str) -> int:
+    """``--jobs``: a whole number of processes, 1 or more (an argparse ``type``)."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: the number of processes is a whole "
+                                         "number, 1 or more")
+    return n
+
+
+def parse_grid(text: str) -> Any:
+    """``--grid AXIS=VALUES`` -> a `vpasm.verify.sweep.GridAxis` (an argparse ``type``)."""
+    from ..verify.sweep import parse_axis
+
+    try:
+        return parse_axis(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _fmt(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3g}"
+
+
+def _sweep_table(rows: list[Any], title: str, folder: bool) -> Table:
+    table = Table(title=title, title_justify="left")
+    table.add_column("#", justify="right")
+    table.add_column("scene" if folder else "grid point")
+    if folder:
+        table.add_column("program")
+    for name in ("vertices", "max error", "mean error", "max tolerance"):
+        table.add_column(name, justify="right")
+    table.add_column("worst: error / tolerance", justify="right")
+    table.add_column("failing", justify="right")
+    table.add_column("result")
+    style = {"pass": "[green]PASS[/]", "fail": "[red]FAIL[/]", "error": "[red]ERROR[/]"}
+    for i, r in enumerate(rows, 1):
+        worst = "-" if r.worst is None else f"{r.worst.error:.3g} / {r.worst.tolerance:.3g}"
+        cells = [str(i), r.name]
+        if folder:
+            cells.append("-" if r.program is None else r.program.rsplit("/", 1)[-1])
+        cells += ["-" if r.vertices is None else str(r.vertices), _fmt(r.max_error),
+                  _fmt(r.mean_error), _fmt(r.max_tolerance), worst,
+                  "-" if r.failing is None else str(r.failing), style[r.status]]
+        table.add_row(*cells)
+    return table
+
+
+def _validate_sweep(args: argparse.Namespace, out: Console) -> int:
+    """A folder of scenes or a grid over one: one row per scene, one table (or --json)."""
+    from ..verify.sweep import folder_points, grid_points, sweep
+
+    folder = Path(args.scene).is_dir()
+    if args.error_image:
+        raise UsageError("--error-image draws one scene; not with a folder or --grid")
+    if folder and args.grid:
+        raise UsageError(f"--grid derives its scenes from one scene file; {args.scene} is a "
+                         "folder")
+    names = [a.name for a in args.grid or ()]
+    for name in names:
+        if names.count(name) > 1:
+            raise UsageError(f"--grid: axis {name!r} is given twice; give its values once "
+                             "(n_s=1,5,32)")
+    if args.jobs is not None and args.dask not in (None, "local"):
+        raise UsageError(f"--jobs sizes a local pool or --dask local; the cluster at "
+                         f"{args.dask} has its own workers")
+    if folder:
+        points = folder_points(args.scene)
+        what = f"{len(points)} scene{'s' if len(points) != 1 else ''} in {args.scene}"
+    else:
+        points = _load_scene(args.scene, lambda path: grid_points(path, args.grid))
+        what = (f"a grid of {len(points)} point{'s' if len(points) != 1 else ''} over "
+                f"{args.scene} ({' x '.join(a.name for a in args.grid)})")
+    start = time.perf_counter()
+    rows = sweep(points, args.backend, args.numerics, jobs=args.jobs, dask=args.dask)
+    seconds = time.perf_counter() - start
+    counts = {s: sum(r.status == s for r in rows) for s in ("pass", "fail", "error")}
+    if args.json:
+        doc: dict[str, Any] = {
+            "sweep": "folder" if folder else "grid", "source": args.scene,
+            "backend": args.backend, "numerics": args.numerics,
+            "axes": {} if folder else {a.name: list(a.values) for a in args.grid},
+            "scenes": len(rows), "passed": counts["pass"], "failed": counts["fail"],
+            "errors": counts["error"], "rows": [r.as_dict() for r in rows],
+        }
+        print(json_text(doc))
+    else:
+        title = (f"lighting validation of {what}, backend {args.backend}, numerics "
+                 f"{args.numerics}")
+        out.print(_sweep_table(rows, title, folder))
+        for i, r in enumerate(rows, 1):
+            if r.error is not None:
+                # The message names the file (or the grid point) itself.
+                out.print(f"#{i}: " + r.error.replace("\n", "\n    "), markup=False)
+        local = f", {args.jobs} workers" if args.jobs else ""
+        runner = (f"Dask LocalCluster{local}" if args.dask == "local" else
+                  f"Dask at {args.dask}" if args.dask else
+                  f"{args.jobs} processes" if (args.jobs or 1) > 1 else "1 process")
+        out.print(f"{counts['pass']} passed, {counts['fail']} beyond tolerance, "
+                  f"{counts['error']} could not be validated, of {len(rows)}; {runner}, "
+                  f"{seconds:.2f} s", markup=False)
+    return 0 if counts["pass"] == len(rows) else 1
+
+
 def cmd_validate_lighting(args: argparse.Namespace, out: Console) -> int:
     from ..scene.render import error_image, write_png
     from ..verify.lighting import validate_lighting
 
+    if args.grid or Path(args.scene).is_dir():
+        return _validate_sweep(args, out)
+    if args.jobs is not None or args.dask is not None:
+        raise UsageError("--jobs and --dask share out a sweep: give a folder of scenes or "
+                         "--grid")
     if args.error_image:
         _check_png(args.error_image, "--error-image")
     scene = _load_scene(args.scene)
@@ -155,13 +271,43 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="also render with the gl backend; OUT.png gets both pictures and "
                    "their difference, and the max pixel difference is printed")
     r.set_defaults(func=cmd_render)
-    v = sub.add_parser("validate-lighting", help="compare a scene program's colours with the "
-                       "OpenGL lighting equation in float64 (exit 1 beyond tolerance)")
-    v.add_argument("scene", metavar="SCENE.toml")
+    v = sub.add_parser(
+        "validate-lighting", help="compare a scene program's colours with the OpenGL lighting "
+        "equation in float64 (exit 1 beyond tolerance); or sweep a folder of scenes or a grid",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Compare a scene program's o[COL0] (and o[BFC0]) with the OpenGL lighting "
+        "equation in float64,\neach vertex within its own float32 tolerance; exit 1 beyond "
+        "it.",
+        epilog="""sweeps (one summary table, one row per scene, in order; exit 1 unless all pass):
+  vpasm validate-lighting FOLDER            every *.toml in FOLDER, by name; a scene that
+                                            cannot be read is an ERROR row, the rest still run
+  vpasm validate-lighting SCENE.toml --grid n_s=1,5,32 --grid 'light=1,1,1;0,0,1'
+                                            every combination of the axes' values (the first
+                                            axis slowest), each put into SCENE.toml's TOML and
+                                            read as a scene file would be
+grid axes:
+  n_s=V,V,...        the specular exponent: [lecture].n_s, else [material].shininess
+  light=X,Y,Z;...    the direction towards an infinite light: [light].direction (replacing a
+                     position), in [light].space
+spreading the work (the rows are the same either way):
+  --jobs N           N local processes
+  --dask local       a dask.distributed LocalCluster (--jobs N workers; default one per core)
+  --dask ADDRESS     the scheduler at ADDRESS (tcp://host:8786); its workers need vpasm
+                     (pip install 'vpasm[dask]'), not this machine's files""")
+    v.add_argument("scene", metavar="SCENE",
+                   help="a scene file (SCENE.toml), or a folder of them to sweep")
     v.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd")
     v.add_argument("--numerics", choices=("spec", "fast", "exact"), default="spec")
     v.add_argument("--error-image", metavar="PATH.png",
-                   help="write the per-vertex error over tolerance in false colour")
+                   help="write the per-vertex error over tolerance in false colour (one "
+                   "scene)")
+    v.add_argument("--grid", action="append", type=parse_grid, metavar="AXIS=VALUES",
+                   help="sweep a grid over SCENE.toml: n_s=1,5,32 or 'light=1,1,1;0,0,1' "
+                   "(repeat for more axes)")
+    v.add_argument("--jobs", type=parse_jobs, metavar="N",
+                   help="a sweep on N local processes (default 1), or N --dask local workers")
+    v.add_argument("--dask", metavar="local|ADDRESS",
+                   help="a sweep on a dask.distributed cluster: local, or a scheduler address")
     v.add_argument("--json", action="store_true")
     v.set_defaults(func=cmd_validate_lighting)
     la = sub.add_parser("layouts", help="the c[] layouts a scene can name")
@@ -169,4 +315,4 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     la.set_defaults(func=cmd_layouts)
 
 
-__all__ = ["add_commands", "parse_samples", "parse_size"]
+__all__ = ["add_commands", "parse_grid", "parse_jobs", "parse_samples", "parse_size"]

@@ -7,17 +7,28 @@ be read exits 2 like any other usage mistake, a wrong value in it 1. ``--json`` 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
 import json
 import math
+import os
 import re
+import time
 import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    Progress,
+    ProgressColumn,
+    TextColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
+from rich.text import Text
 
 from .. import parse
 from ..asm.errors import InputError
@@ -32,6 +43,9 @@ from ..sim.runtime import (
 )
 from ..sim.tracing import check_finite, trace
 from .common import UsageError, read_source
+
+#: Seconds to wait for a --dask scheduler before saying it cannot be reached.
+DASK_CONNECT_TIMEOUT = 10
 
 _CONST = re.compile(r"^\s*(?:c\[\s*(\d+)\s*\]|(\d+))\s*=\s*(.+)$")
 
@@ -156,10 +170,17 @@ def _program(path: str) -> Any:
 def cmd_run(args: argparse.Namespace, out: Console) -> int:
     from .._io import write_atomic
 
+    if args.chunk is not None and args.chunk < 1:
+        raise InputError(f"--chunk {args.chunk}: a chunk is at least 1 vertex")
+    if args.out and _is_folder(args.out):
+        return _run_to_folder(args, out)
+    if args.chunk is not None or args.overwrite:
+        raise InputError("--chunk and --overwrite go with --out FOLDER (a run into .npy files)")
     if args.out:
         target = Path(args.out)
         if target.suffix != ".npz":
-            raise InputError(f"--out {args.out!r}: the output is an .npz archive")
+            raise InputError(f"--out {args.out!r}: the output is an .npz archive or a folder "
+                             "(a name without a suffix)")
         if target.is_dir():
             raise InputError(f"--out {args.out!r} is a folder")
         if not target.resolve().parent.is_dir():
@@ -185,6 +206,16 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
         report = check_finite(program, attributes, constants, outputs, args.numerics,
                               args.backend, args.vertices, **options)
         results = report.outputs
+    elif args.dask:
+        with _dask_client(args.dask) as client:
+            from ..sim.api import run as run_lazily
+
+            lazy = run_lazily(program, {k: _as_dask(v) for k, v in attributes.items()},
+                              constants, outputs, args.numerics, args.backend, args.vertices,
+                              **options)
+            results = dict(zip(lazy, client.compute(list(lazy.values()), sync=True),
+                               strict=True))
+        report = None
     else:
         results = run(program, attributes, constants, outputs, args.numerics, args.backend,
                       args.vertices, **options)
@@ -219,6 +250,112 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
         if report is not None:
             out.print(report.summary())
     return 1 if report is not None and not report.ok else 0
+
+
+def _is_folder(name: str) -> bool:
+    """Whether ``--out NAME`` means a folder of .npy files: an existing folder, a name ending
+    in a separator, or a name without a suffix."""
+    p = Path(name)
+    return name.endswith(("/", os.sep)) or (p.is_dir() and p.suffix != ".npz") or not p.suffix
+
+
+@contextlib.contextmanager
+def _dask_client(address: str) -> Any:
+    """A dask.distributed Client: of a new cluster of this machine's cores for ``local``."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise InputError("--dask needs Dask: pip install 'vpasm[dask]'") from None
+    from ..sim.backends.simd import default_threads
+
+    if address == "local":
+        with LocalCluster(n_workers=default_threads(), threads_per_worker=1, processes=True,
+                          dashboard_address=":0") as cluster, Client(cluster) as client:
+            yield client
+        return
+    try:
+        client = Client(address, timeout=DASK_CONNECT_TIMEOUT)
+    except (OSError, ValueError, TimeoutError) as exc:
+        raise InputError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
+    with client:
+        yield client
+
+
+def _as_dask(value: Any) -> Any:
+    import dask.array as da
+
+    a = np.asarray(value)
+    return da.from_array(a, chunks=(max(1, len(a) // 8 or 1), -1)) if a.ndim == 2 else value
+
+
+def _attribute_sources(items: list[str] | None) -> dict[int, Any]:
+    """--attr for a run into a folder: a .npy file stays a file (mapped a chunk at a time)."""
+    from ..sim.stream import NpyFile
+
+    out: dict[int, Any] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise InputError(f"--attr {item!r}: write NAME=FILE.npy or NAME=x,y,z,w")
+        index = attribute_index(name)
+        if index in out:
+            raise InputError(f"--attr {name}: given twice")
+        if value.endswith(".npy") or Path(value).exists():
+            if not Path(value).is_file():
+                raise UsageError(f"--attr {name}: no such file {value!r}")
+            out[index] = NpyFile.open(value, f"--attr {name}")
+        else:
+            out[index] = np.array(_numbers(value, f"--attr {name}"))
+    return out
+
+
+class _Rate(ProgressColumn):
+    """Vertices per second so far."""
+
+    def render(self, task: Any) -> Text:
+        return Text(f"{task.speed / 1e6:.1f} M vertices/s" if task.speed else "")
+
+
+def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
+    from ..sim.stream import NpyFile, run_to
+
+    if args.check_finite:
+        raise InputError("--check-finite runs in memory; it does not go with --out FOLDER")
+    program = _program(args.file)
+    attributes = _attribute_sources(args.attr)
+    constants = parse_constants(args.constants, args.const)
+    outputs = [o for part in args.outputs for o in part.split(",")] if args.outputs else None
+    options: dict[str, Any] = {}
+    if args.threads is not None:
+        options["threads"] = args.threads
+    if args.jit:
+        options["jit"] = args.jit
+    columns = [TextColumn("{task.description}"), BarColumn(),
+               TextColumn("{task.completed:,}/{task.total:,} vertices"), _Rate(),
+               TimeRemainingColumn()]
+    err = Console(stderr=True)
+    started = time.perf_counter()
+    with contextlib.ExitStack() as stack:
+        client = stack.enter_context(_dask_client(args.dask)) if args.dask else None
+        progress = stack.enter_context(Progress(*columns, console=err, transient=True,
+                                                disable=not err.is_terminal))
+        task = progress.add_task(f"running {args.file}", total=None)
+        paths = run_to(args.out, program, attributes, constants, outputs, args.numerics,
+                       args.backend, args.vertices, chunk=args.chunk, overwrite=args.overwrite,
+                       client=client,
+                       progress=lambda done, total: progress.update(task, completed=done,
+                                                                    total=total), **options)
+    seconds = time.perf_counter() - started
+    shapes = {name: NpyFile.open(path).shape for name, path in paths.items()}
+    n = next(iter(shapes.values()))[0] if shapes else 0
+    if args.json:
+        print(json_text({name: {"path": str(paths[name]), "shape": list(shape)}
+                         for name, shape in shapes.items()}))
+    else:
+        for name, path in paths.items():
+            out.print(f"wrote {path} {shapes[name]}")
+        out.print(f"{n} vertices in {seconds:.2f} s ({n / seconds / 1e6:.1f} M vertices/s)")
+    return 0
 
 
 def cmd_trace(args: argparse.Namespace, out: Console) -> int:
@@ -262,7 +399,17 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
     r = sub.add_parser("run", help="run a program over every vertex")
     common(r)
-    r.add_argument("--out", metavar="FILE.npz", help="write the outputs (atomically)")
+    r.add_argument("--out", metavar="FILE.npz|FOLDER",
+                   help="write the outputs (atomically): an .npz archive, or a folder "
+                   "(a name without a suffix) of NAME.npy files written chunk by chunk, with "
+                   ".npy attributes memory-mapped, in bounded memory")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace existing NAME.npy files in the --out folder")
+    r.add_argument("--chunk", type=int, metavar="N",
+                   help="vertices per chunk of a run into a folder (default: 64 MiB of data)")
+    r.add_argument("--dask", metavar="ADDRESS|local",
+                   help="run on a dask.distributed cluster: a scheduler's address, or 'local' "
+                   "for a cluster of this machine's cores (pip install vpasm[dask])")
     r.add_argument("--outputs", action="append", metavar="NAMES",
                    help="compute only these outputs (e.g. HPOS,COL0)")
     r.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd")

@@ -32,7 +32,8 @@ def load(path: Path) -> np.ndarray:
 
 
 def test_every_example_has_a_test() -> None:
-    tested = {"sphere_shading.py", "lighting_applet.py", "flat_vs_gouraud.py", "exercises.py"}
+    tested = {"sphere_shading.py", "lighting_applet.py", "flat_vs_gouraud.py", "exercises.py",
+              "streaming.py"}
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -140,3 +141,21 @@ def test_exercises(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
     assert at((0, 1), 2.5, 0).tolist() == blue  # n
     assert at((4, 2), 5.5, 1).tolist() == green  # r = (4, 2)
     assert at((4, -2), 5.5, 1).tolist() == red  # a
+
+
+def test_streaming(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                   capsys: pytest.CaptureFixture[str]) -> None:
+    """The out-of-core example, at 300,000 vertices: its files hold the in-memory run's bits."""
+    import vpasm
+    from vpasm.scene.layouts import LectureLighting
+
+    monkeypatch.setattr(sys, "argv", [str(EXAMPLES / "streaming.py"), str(tmp_path), "300000"])
+    with pytest.raises(SystemExit) as info:
+        runpy.run_path(str(EXAMPLES / "streaming.py"), run_name="__main__")
+    assert info.value.code == 0
+    assert "300000 vertices in" in capsys.readouterr().out
+    attrs = {k: np.load(tmp_path / f"{k}.npy") for k in ("OPOS", "NRML")}
+    want = vpasm.run((EXAMPLES.parent / "programs" / "lecture_lighting.vp").read_text(), attrs,
+                     LectureLighting().constants(), ["HPOS", "COL0"])
+    for name in ("HPOS", "COL0"):
+        assert np.load(tmp_path / "out" / f"{name}.npy").tobytes() == want[name].tobytes()

@@ -35,9 +35,12 @@ files = {k: f"{folder}/{k}.npy" for k in ("OPOS", "NRML")}
 if mode == "memory":
     attrs = {k: np.load(p, mmap_mode="r")[:n].copy() for k, p in files.items()}
     vpasm.run(src, {k: a[:4096] for k, a in attrs.items()}, consts, jit="always")  # compile
-    t0 = time.perf_counter()
-    vpasm.run(src, attrs, consts, jit="always")
-    seconds = time.perf_counter() - t0
+    times = []
+    for _ in range(3):  # the first pays its new outputs' page faults; the median is steady
+        t0 = time.perf_counter()
+        vpasm.run(src, attrs, consts, jit="always")
+        times.append(time.perf_counter() - t0)
+    seconds = sorted(times)[1]
 else:
     client = None
     if mode == "dask":
@@ -90,7 +93,7 @@ def main() -> None:
     t0 = time.perf_counter()
     make_inputs(folder, n)
     print(f"inputs: {n} vertices in {folder} ({time.perf_counter() - t0:.1f} s)")
-    rows = [("in memory", m, child("memory", folder, m))]
+    rows = [("in memory (median of 3)", m, child("memory", folder, m))]
     rows.append(("streamed from .npy to .npy", n, child("stream", folder, n)))
     if args.dask:
         rows.append(("streamed, 2-worker LocalCluster", n, child("dask", folder, n)))

@@ -144,3 +144,14 @@ def test_gl_unavailable_is_said_once_and_the_rest_measured(
     tiers = {r["combination"]["tier"] for r in doc["rows"]}
     assert tiers == {"reference", "numpy", "compiled"}
     assert doc["unavailable"] == {"gl": "no EGL display"}
+
+
+def test_make_run_prints_a_short_tradeoff(capsys: pytest.CaptureFixture[str]) -> None:
+    from vpasm.cli import mainjob
+
+    assert mainjob.tradeoff_summary() == 0
+    out = capsys.readouterr().out
+    assert "vpasm tradeoff lecture" in out and "envelope used" in out
+    for label in ("reference spec", "numpy fast", "compiled exact"):
+        assert label in out
+    assert " x2" not in out  # one thread count

@@ -1,12 +1,13 @@
 """The project's main job (``make run``): check every program in programs/; run the lecture's
 lighting program over the lecture's sphere and write out/lecture_lighting.npz; render the
 SphereShading picture to out/sphere_shading.png; print the lighting validation of the lecture
-program against the OpenGL lighting equation.
+program against the OpenGL lighting equation; and a short speed/accuracy trade-off of the
+lecture scene (`vpasm tradeoff lecture`, one thread).
 
-The scene (documented in vpasm.scene.lighting): the SphereShading sphere (tetrahedron subdivided
+The scene (documented in vpasm.scene.layouts): the SphereShading sphere (tetrahedron subdivided
 6 times, 49152 vertices), a camera at (0, 0, 3) looking at the origin with a 45 degree
 perspective, one infinite light towards (1, 1, 1) in eye space, and the lecture applet's
-material k_a = 0.5, k_d = 0.7, k_s = 0.7, I_a = 0.5, I_l = 1, n_s = 5.
+material k_a = 0.5, k_d = 0.7, k_s = 0.7, I_a = 0.5, I_l = 2, n_s = 5.
 """
 
 from __future__ import annotations
@@ -95,7 +96,32 @@ def main() -> int:
         status = 1
     summary = lecture_validation_summary()  # its first line says what it validates
     print(summary)
+    status |= tradeoff_summary()
     return 1 if status or "FAIL" in summary else 0
+
+
+def tradeoff_summary() -> int:
+    """`vpasm tradeoff lecture` in short: one thread, 2^17 vertices timed, 3 runs a row."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from ..scene.files import load_scene
+    from ..verify import tradeoff as tr
+
+    report = tr.measure(tr.scene_workload(load_scene("lecture")), vertices=1 << 17, runs=3,
+                        threads=1)
+    print("speed against accuracy on the lecture scene, one thread (the whole report, with "
+          "errors per output,\nextreme inputs and a plot: vpasm tradeoff lecture):")
+    table = Table()
+    for h in ("combination", "vertices/s", "max ulp", "envelope used"):
+        table.add_column(h, justify="left" if h == "combination" else "right")
+    for r, cells in zip(report.rows, tr.table_rows(report), strict=True):
+        table.add_row(r.combination.label, cells[1], str(r.max_ulp),
+                      f"{r.envelope:.3g}" if r.inside else "outside")
+    Console(width=100).print(table)
+    for d in report.defects:
+        print(f"DEFECT: {d}")
+    return 1 if report.defects or not all(r.inside for r in report.rows) else 0
 
 
 if __name__ == "__main__":

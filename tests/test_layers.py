@@ -18,7 +18,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "vpasm"
 LAYERS = [("vpasm.asm", "vpasm._io"), ("vpasm.sim",), ("vpasm.scene",), ("vpasm.verify",),
-          ("vpasm",), ("vpasm.cli",)]
+          ("vpasm",), ("vpasm.cli", "vpasm.serve")]
 
 
 def _modules() -> dict[str, Path]:

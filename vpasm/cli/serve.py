@@ -1,0 +1,32 @@
+"""``vpasm serve``: the local teaching page (`vpasm.serve`) on 127.0.0.1 unless told otherwise."""
+
+from __future__ import annotations
+
+import argparse
+
+from rich.console import Console
+
+from .common import EXIT_OK
+
+
+def cmd_serve(args: argparse.Namespace, out: Console) -> int:
+    from ..serve import serve
+
+    serve(args.host, args.port, args.open, announce=lambda line: print(line, flush=True))
+    return EXIT_OK
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Register ``serve``."""
+    s = sub.add_parser("serve", help="the lecture, live: a local web page with the program "
+                       "editor, the lighting applet's scene, the vertex inspector and the "
+                       "class exercises")
+    s.add_argument("--port", type=int, default=8000, help="the port (default 8000; 0: any "
+                   "free one)")
+    s.add_argument("--host", default="127.0.0.1", help="the address to listen on (default "
+                   "127.0.0.1: only this machine can reach the page)")
+    s.add_argument("--open", action="store_true", help="open the page in the browser")
+    s.set_defaults(func=cmd_serve)
+
+
+__all__ = ["add_commands"]

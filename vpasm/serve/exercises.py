@@ -1,0 +1,223 @@
+"""The lecture's class exercises (lecture 6: reflection vectors, the cross product, normalizing)
+as vertex programs a student writes: each states its question, gives fixed inputs in v[], runs
+the student's program with `vpasm.run` and compares the answer register with the answer
+computed here in float64 (NumPy), within a tolerance the spec's precision allows (RSQ is good
+to 2^-22, so normalizing costs a few float32 ulps).
+
+Where the lecture asks for a short sequence (the two-instruction cross product, the
+three-instruction normalize) the check also counts the instructions that compute the answer:
+those `vpasm.asm.analysis.live_masks` finds live towards the answer register, MOVs not counted
+(a program may read one v[] register per instruction, so copying inputs to temporaries is free).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Final
+
+import numpy as np
+
+from .. import parse, run
+from ..asm.analysis import live_masks, usage
+from ..asm.isa import OUTPUT_INDEX
+from .core import NUMERICS, RequestError, _keys, _object, source_of
+
+#: |answer - float64| allowed per component: relative to the answer's size, at least absolute.
+TOLERANCE: Final = 1e-5
+
+
+@dataclass(frozen=True)
+class Exercise:
+    """One exercise: ``inputs`` are v[] registers by name, the answer is ``components`` of
+    o[``answer``], and ``expected`` computes it in float64 from the inputs."""
+
+    id: str
+    title: str
+    question: str
+    inputs: Mapping[str, tuple[float, ...]]
+    answer: str
+    components: str
+    expected: Callable[[Mapping[str, np.ndarray]], np.ndarray]
+    starter: str
+    solution: str
+    budget: int | None = None  # most non-MOV instructions that may compute the answer
+
+    def as_json(self) -> dict[str, Any]:
+        return {"id": self.id, "title": self.title, "question": self.question,
+                "inputs": {f"v[{k}]": list(v) for k, v in self.inputs.items()},
+                "answer": f"o[{self.answer}].{self.components}", "budget": self.budget,
+                "starter": self.starter, "solution": self.solution}
+
+
+def _vec(d: Mapping[str, np.ndarray], name: str) -> np.ndarray:
+    return np.asarray(d[name], dtype=np.float64)[:3]
+
+
+def _reflect_about(d: Mapping[str, np.ndarray]) -> np.ndarray:
+    to_light, n = _vec(d, "TEX0"), _vec(d, "TEX1")
+    return 2.0 * np.dot(to_light, n) * n - to_light
+
+
+def _reflect_ray(d: Mapping[str, np.ndarray]) -> np.ndarray:
+    a, n = _vec(d, "TEX0"), _vec(d, "TEX1")
+    u = n / np.linalg.norm(n)
+    return a - 2.0 * np.dot(a, u) * u
+
+
+def _cross(d: Mapping[str, np.ndarray]) -> np.ndarray:
+    return np.cross(_vec(d, "TEX0"), _vec(d, "TEX1"))
+
+
+def _normalize(d: Mapping[str, np.ndarray]) -> np.ndarray:
+    v = _vec(d, "TEX0")
+    return v / np.linalg.norm(v)
+
+
+def _triangle_normal(d: Mapping[str, np.ndarray]) -> np.ndarray:
+    p0, p1, p2 = _vec(d, "TEX0"), _vec(d, "TEX1"), _vec(d, "TEX2")
+    n = np.cross(p1 - p0, p2 - p0)
+    return n / np.linalg.norm(n)
+
+
+def _starter(comment: str, answer: str) -> str:
+    return (f"!!VP1.0  # {comment}\nMOV o[HPOS], v[OPOS];\n# ... your instructions: the answer "
+            f"goes to {answer}\nEND\n")
+
+
+EXERCISES: Final[dict[str, Exercise]] = {e.id: e for e in (
+    Exercise(
+        "reflect", "The reflection vector r = 2 (l · n) n − l",
+        "Draw and calculate the reflection vector r of l = (−1, 1) about the unit normal "
+        "n = (0, 1) with r = 2 (l · n) n − l. l is in v[TEX0], n in v[TEX1] (z = 0); write r "
+        "to o[TEX2].xy.",
+        {"TEX0": (-1.0, 1.0, 0.0), "TEX1": (0.0, 1.0, 0.0)}, "TEX2", "xy", _reflect_about,
+        _starter("r = 2 (l . n) n - l", "o[TEX2].xy"),
+        "!!VP1.0  # r = 2 (l . n) n - l\n"
+        "MOV o[HPOS], v[OPOS];\n"
+        "MOV R0, v[TEX0];  # l\n"
+        "MOV R1, v[TEX1];  # n\n"
+        "DP3 R2.x, R0, R1;  # l . n\n"
+        "ADD R2.x, R2.x, R2.x;  # 2 (l . n)\n"
+        "MAD o[TEX2].xy, R2.x, R1, -R0;  # 2 (l . n) n - l\n"
+        "END\n"),
+    Exercise(
+        "reflect-ray", "A ray reflected: r = a − 2 (a · n̂) n̂",
+        "Let a = (4, −2) and n = (0, 3). What is r = a − 2 (a · n̂) n̂? n is not of unit "
+        "length: normalize it first. a is in v[TEX0], n in v[TEX1] (z = 0); write r to "
+        "o[TEX2].xy.",
+        {"TEX0": (4.0, -2.0, 0.0), "TEX1": (0.0, 3.0, 0.0)}, "TEX2", "xy", _reflect_ray,
+        _starter("r = a - 2 (a . n^) n^", "o[TEX2].xy"),
+        "!!VP1.0  # r = a - 2 (a . n^) n^\n"
+        "MOV o[HPOS], v[OPOS];\n"
+        "MOV R0, v[TEX0];  # a\n"
+        "MOV R1, v[TEX1];  # n\n"
+        "DP3 R1.w, R1, R1;  # |n|^2\n"
+        "RSQ R1.w, R1.w;  # 1 / |n|\n"
+        "MUL R1.xyz, R1, R1.w;  # n^\n"
+        "DP3 R2.x, R0, R1;  # a . n^\n"
+        "ADD R2.x, R2.x, R2.x;  # 2 (a . n^)\n"
+        "MAD o[TEX2].xy, -R2.x, R1, R0;  # a - 2 (a . n^) n^\n"
+        "END\n"),
+    Exercise(
+        "cross", "The cross product in two instructions",
+        "Compute u × v for u = (2, −1, 3) in v[TEX0] and v = (1, 4, −2) in v[TEX1], in two "
+        "instructions (a MUL and a MAD with swizzles and a negation, as the lecture's | i j k | "
+        "determinant); write it to o[TEX2].xyz. MOVs into temporaries are free (an instruction "
+        "may read only one v[] register).",
+        {"TEX0": (2.0, -1.0, 3.0), "TEX1": (1.0, 4.0, -2.0)}, "TEX2", "xyz", _cross,
+        _starter("u x v in two instructions", "o[TEX2].xyz"),
+        "!!VP1.0  # u x v\n"
+        "MOV o[HPOS], v[OPOS];\n"
+        "MOV R0, v[TEX0];  # u\n"
+        "MOV R1, v[TEX1];  # v\n"
+        "MUL R2, R0.zxyw, R1.yzxw;\n"
+        "MAD o[TEX2].xyz, R0.yzxw, R1.zxyw, -R2;\n"
+        "END\n", budget=2),
+    Exercise(
+        "normalize", "Normalize in three instructions",
+        "Normalize v = (3, 4, 12) from v[TEX0] in three instructions (DP3, RSQ, MUL) and write "
+        "the unit vector to o[TEX1].xyz.",
+        {"TEX0": (3.0, 4.0, 12.0)}, "TEX1", "xyz", _normalize,
+        _starter("v / |v| in three instructions", "o[TEX1].xyz"),
+        "!!VP1.0  # v / |v|\n"
+        "MOV o[HPOS], v[OPOS];\n"
+        "MOV R0, v[TEX0];\n"
+        "DP3 R0.w, R0, R0;  # |v|^2\n"
+        "RSQ R0.w, R0.w;  # 1 / |v|\n"
+        "MUL o[TEX1].xyz, R0, R0.w;\n"
+        "END\n", budget=3),
+    Exercise(
+        "triangle-normal", "A triangle's unit normal",
+        "The unit normal of the triangle p0 = (1, 0, 0), p1 = (0, 1, 0), p2 = (0, 0, 1) (in "
+        "v[TEX0], v[TEX1], v[TEX2]), pointing out of its counter-clockwise side: "
+        "normalize((p1 − p0) × (p2 − p0)). Write it to o[TEX3].xyz.",
+        {"TEX0": (1.0, 0.0, 0.0), "TEX1": (0.0, 1.0, 0.0), "TEX2": (0.0, 0.0, 1.0)}, "TEX3",
+        "xyz", _triangle_normal, _starter("normalize((p1 - p0) x (p2 - p0))", "o[TEX3].xyz"),
+        "!!VP1.0  # normalize((p1 - p0) x (p2 - p0))\n"
+        "MOV o[HPOS], v[OPOS];\n"
+        "MOV R3, v[TEX0];  # p0\n"
+        "ADD R0, v[TEX1], -R3;  # e1\n"
+        "ADD R1, v[TEX2], -R3;  # e2\n"
+        "MUL R2, R0.zxyw, R1.yzxw;\n"
+        "MAD R2, R0.yzxw, R1.zxyw, -R2;  # e1 x e2\n"
+        "DP3 R2.w, R2, R2;\n"
+        "RSQ R2.w, R2.w;\n"
+        "MUL o[TEX3].xyz, R2, R2.w;\n"
+        "END\n", budget=7),
+)}
+
+
+def listing() -> dict[str, Any]:
+    return {"exercises": [e.as_json() for e in EXERCISES.values()]}
+
+
+def counted_instructions(program: Any, answer: str) -> int:
+    """The instructions, MOVs aside, that compute some component of o[``answer``]."""
+    masks = live_masks(program, [OUTPUT_INDEX[answer]])
+    return sum(1 for ins, m in zip(program.instructions, masks, strict=True)
+               if m and ins.opcode != "MOV")
+
+
+def check_exercise(exercise_id: str, doc: Any) -> dict[str, Any]:
+    """Run the student's program on the exercise's inputs and mark the answer."""
+    if exercise_id not in EXERCISES:
+        raise RequestError(f"no exercise {exercise_id!r}; the exercises are "
+                           + ", ".join(EXERCISES))
+    e = EXERCISES[exercise_id]
+    doc = _object(doc)
+    _keys(doc, ("source", "numerics"), "the request")
+    numerics = doc.get("numerics", "spec")
+    if numerics not in NUMERICS:
+        raise RequestError(f"numerics: expected one of {', '.join(NUMERICS)}")
+    program = parse(source_of(doc), "answer.vp")
+    comps = ["xyzw".index(c) for c in e.components]
+    expected = e.expected({k: np.asarray(v) for k, v in e.inputs.items()})[comps]
+    out: dict[str, Any] = {"id": e.id, "expected": expected.tolist(), "numerics": numerics,
+                           "answer": f"o[{e.answer}].{e.components}", "budget": e.budget}
+    written = usage(program).outputs.get(e.answer, "")
+    missing = [c for c in e.components if c not in written]
+    if missing:
+        return {**out, "correct": False, "got": None, "instructions": None,
+                "message": f"the program never writes o[{e.answer}].{''.join(missing)}, where "
+                           "the answer goes"}
+    result = run(program, dict(e.inputs), outputs=[e.answer], numerics=numerics)[e.answer]
+    got = result[0, comps].astype(np.float64)
+    with np.errstate(invalid="ignore"):
+        error = float(np.max(np.abs(got - expected))) if np.isfinite(got).all() else np.inf
+    allowed = TOLERANCE * max(1.0, float(np.max(np.abs(expected))))
+    count = counted_instructions(program, e.answer)
+    right = error <= allowed
+    if not right:
+        message = (f"o[{e.answer}].{e.components} = ({', '.join(f'{g:.7g}' for g in got)}), "
+                   f"not the answer: off by {error:.3g}")
+    elif e.budget is not None and count > e.budget:
+        right = False
+        message = (f"the right answer, in {count} instructions (MOVs not counted); the lecture "
+                   f"does it in {e.budget}")
+    else:
+        message = (f"right: ({', '.join(f'{g:.7g}' for g in got)}), within {allowed:.1g} of "
+                   f"the float64 answer, in {count} instruction{'s' if count != 1 else ''} "
+                   "(MOVs not counted)")
+    return {**out, "correct": right, "got": [float(g) for g in got], "error": error,
+            "tolerance": allowed, "instructions": count, "message": message}

@@ -263,6 +263,16 @@ def _validate(point: SweepPoint, backend: str, numerics: str) -> SweepRow:
                     max_tolerance=r.max_tolerance, worst=r.worst)
 
 
+def _one_blas_thread() -> None:
+    """A local worker's initializer: one BLAS thread. The parallelism is the processes; the
+    equation's small (n, 3) x (3, 3) products gain nothing from BLAS threads, whose busy
+    waiting, N processes over, takes the cores from the work (Dask's workers get the same
+    through OPENBLAS_NUM_THREADS=1 and the like, its default)."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1, user_api="blas")
+
+
 def _local(points: Sequence[SweepPoint], backend: str, numerics: str, jobs: int
            ) -> list[SweepRow]:
     # forkserver: workers forked from a clean server process that has imported vpasm once,
@@ -272,7 +282,7 @@ def _local(points: Sequence[SweepPoint], backend: str, numerics: str, jobs: int
     ctx = multiprocessing.get_context(method)
     if method == "forkserver":
         ctx.set_forkserver_preload([__name__])
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_one_blas_thread)
     try:
         return list(pool.map(_validate, points, itertools.repeat(backend),
                              itertools.repeat(numerics)))

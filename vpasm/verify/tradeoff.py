@@ -531,6 +531,17 @@ def markdown(report: Report) -> str:
              f"{report.machine['cpu']}, {report.machine['usable_cores']} usable cores.", "",
              "| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
     lines += ["| " + " | ".join(row) + " |" for row in table_rows(report)]
+    lines += ["", "Per output (errors against `exact`):", "",
+              "| combination | output | max ulp | p99.9 ulp | max abs | vertices differing | "
+              "envelope used | worst vertex: inputs |", "|---|---|---|---|---|---|---|---|"]
+    for r in report.rows:
+        for e in r.errors:
+            where = "-" if e.worst_vertex is None else f"{e.worst_vertex}: " + "; ".join(
+                f"v[{k}] = ({', '.join(f'{x:.9g}' for x in v)})"
+                for k, v in e.worst_inputs.items())
+            lines.append(f"| {r.combination.label} | {e.name} | {e.max_ulp} | "
+                         f"{e.p999_ulp:.3g} | {e.max_abs:.3g} | {e.differing} | "
+                         f"{_fmt_env(e.envelope)} | {where} |")
     q = report.requirement
     if q is not None:
         lines += ["", f"What the outputs require: {q.instructions} of {q.instructions_total} "

@@ -331,3 +331,14 @@ def test_unreachable_scheduler_is_one_error() -> None:
         sweep([point], dask="tcp://127.0.0.1:1", timeout=1.0)
     with pytest.raises(InputError, match="jobs: 0"):
         sweep([point], jobs=0)
+
+
+@pytest.mark.gl
+def test_gl_rows_on_two_processes_match_one(capsys: pytest.CaptureFixture[str]) -> None:
+    """The gl backend in worker processes (each its own GL context) gives this process's
+    rows."""
+    argv = ["validate-lighting", str(SCENES), "--backend", "gl"]
+    s1, one = _json(argv, capsys)
+    s2, two = _json([*argv, "--jobs", "2"], capsys)
+    assert s1 == s2 == 0 and one["scenes"] == len(list(SCENES.glob("*.toml")))
+    assert one == two

@@ -97,7 +97,11 @@ def load_array(path: str, what: str) -> np.ndarray:
     return data
 
 
-def parse_attributes(items: list[str] | None) -> dict[int, Any]:
+def parse_attributes(items: list[str] | None, mapped: bool = False) -> dict[int, Any]:
+    """``--attr NAME=FILE.npy`` or ``NAME=x,y,z,w``: {register: array}. With ``mapped`` (a
+    run into a folder) a .npy file stays a file, read a chunk of rows at a time."""
+    from ..sim.stream import NpyFile
+
     out: dict[int, Any] = {}
     for item in items or []:
         name, sep, value = item.partition("=")
@@ -107,7 +111,12 @@ def parse_attributes(items: list[str] | None) -> dict[int, Any]:
         if index in out:
             raise InputError(f"--attr {name}: given twice")
         if value.endswith(".npy") or Path(value).exists():
-            out[index] = load_array(value, f"--attr {name}")
+            if not mapped:
+                out[index] = load_array(value, f"--attr {name}")
+            elif Path(value).is_file():
+                out[index] = NpyFile.open(value, f"--attr {name}")
+            else:
+                raise UsageError(f"--attr {name}: no such file {value!r}")
         else:
             out[index] = np.array(_numbers(value, f"--attr {name}"))
     return out
@@ -288,27 +297,6 @@ def _as_dask(value: Any) -> Any:
     return da.from_array(a, chunks=(max(1, len(a) // 8 or 1), -1)) if a.ndim == 2 else value
 
 
-def _attribute_sources(items: list[str] | None) -> dict[int, Any]:
-    """--attr for a run into a folder: a .npy file stays a file (mapped a chunk at a time)."""
-    from ..sim.stream import NpyFile
-
-    out: dict[int, Any] = {}
-    for item in items or []:
-        name, sep, value = item.partition("=")
-        if not sep:
-            raise InputError(f"--attr {item!r}: write NAME=FILE.npy or NAME=x,y,z,w")
-        index = attribute_index(name)
-        if index in out:
-            raise InputError(f"--attr {name}: given twice")
-        if value.endswith(".npy") or Path(value).exists():
-            if not Path(value).is_file():
-                raise UsageError(f"--attr {name}: no such file {value!r}")
-            out[index] = NpyFile.open(value, f"--attr {name}")
-        else:
-            out[index] = np.array(_numbers(value, f"--attr {name}"))
-    return out
-
-
 class _Rate(ProgressColumn):
     """Vertices per second so far."""
 
@@ -322,7 +310,7 @@ def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
     if args.check_finite:
         raise InputError("--check-finite runs in memory; it does not go with --out FOLDER")
     program = _program(args.file)
-    attributes = _attribute_sources(args.attr)
+    attributes = parse_attributes(args.attr, mapped=True)
     constants = parse_constants(args.constants, args.const)
     outputs = [o for part in args.outputs for o in part.split(",")] if args.outputs else None
     options: dict[str, Any] = {}

@@ -235,6 +235,23 @@ def test_the_scene_reader_sees_what_a_scene_file_would(tmp_path: Path) -> None:
     assert not ws.root.exists()
 
 
+@pytest.mark.parametrize("terms", [{}, {"k_a": 0.2, "I_a": 1.5, "n_s": 17},
+                                   {"diffuse": False, "k_s": 0.3}, {"specular": False,
+                                                                    "ambient": False}])
+def test_the_second_panel_is_the_scene_at_i_l_1(terms: dict[str, Any]) -> None:
+    ws = core.Workspace()
+    scene = core.build_scene(ws, core.SceneRequest.from_json(request(terms=terms)))
+    at_one = core.build_scene(ws, core.SceneRequest.from_json(request(terms={**terms,
+                                                                             "I_l": 1.0})))
+    derived = core.with_intensity(scene, 1.0)
+    assert (derived.lights, derived.material, derived.light_model) == (
+        at_one.lights, at_one.material, at_one.light_model)
+    obj = scene.objects[0]
+    assert np.array_equal(derived.constants(obj), at_one.constants(at_one.objects[0]))
+    assert not np.array_equal(derived.constants(obj), scene.constants(obj))
+    ws.close()
+
+
 # ------------------------------------------------------------------------- the inspector
 
 def test_pick_traces_the_vertex_drawn_nearest_the_click(client: TestClient) -> None:

@@ -45,6 +45,7 @@ from ..asm.isa import ATTRIB_CANONICAL, OUTPUT_INDEX
 from ..asm.printer import format_instruction, format_src
 from ..scene.files import SCENES, Scene, scene_from_dict
 from ..scene.render import error_image, render_scene
+from ..scene.terms import LectureTerms
 
 #: The largest request body the server reads (bytes), and the longest program text (characters):
 #: a program has at most 256 instructions, which fit in a few kilobytes of text.
@@ -214,18 +215,12 @@ def lecture_defaults() -> dict[str, Any]:
             "depth": DEFAULT_DEPTH, "size": DEFAULT_SIDE}
 
 
-def build_scene(ws: Workspace, req: SceneRequest, I_l: float | None = None) -> Scene:
-    """The lecture scene with the request's program, sphere depth, terms and light (``I_l``
-    overriding the request's), read and checked by the scene-file rules."""
-    program = parse(req.source, "program.vp")  # diagnostics name the editor's text
-    if program.is_state_program:
-        raise InputError("a vertex state program (!!VSP1.0) runs once on c[], not per vertex: "
-                         "it cannot draw the sphere; its trace needs no scene")
+def build_scene(ws: Workspace, req: SceneRequest) -> Scene:
+    """The lecture scene with the request's program (diagnostics name it ``program.vp``),
+    sphere depth, terms and light, read and checked by the scene-file rules."""
     data = dict(_lecture_scene_table())
     data["mesh"] = {"kind": "tetra_sphere", "depth": req.depth}
     data["lecture"] = {**data["lecture"], **req.terms}
-    if I_l is not None:
-        data["lecture"]["I_l"] = I_l
     if req.light is not None:
         data["light"] = {**data["light"], "direction": req.light}
     data["render"] = {**data.get("render", {}), "size": [req.size, req.size]}
@@ -236,6 +231,21 @@ def build_scene(ws: Workspace, req: SceneRequest, I_l: float | None = None) -> S
         return scene_from_dict(data, PAGE, folder)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
+
+
+def with_intensity(scene: Scene, I_l: float) -> Scene:
+    """``scene`` (read with [lecture] terms) with the light's intensity I_l changed: the light
+    and material [lecture] stands for (`LectureTerms.apply`), the program, mesh and camera
+    kept. I_l is taken as the scene file's rule takes it (a number >= 0)."""
+    if not (math.isfinite(I_l) and I_l >= 0):
+        raise InputError(f"I_l = {I_l!r}: the light's intensity is a number >= 0")
+    m, light = scene.material, scene.lights[0]
+    terms = LectureTerms(k_a=m.ambient[0], k_d=m.diffuse[0], k_s=m.specular[0],
+                         I_a=scene.light_model.ambient[0], I_l=I_l, n_s=m.shininess)
+    lit, material, model = terms.apply(light)
+    return dataclasses.replace(scene, lights=(lit,), material=material,
+                               light_model=dataclasses.replace(scene.light_model,
+                                                               ambient=model.ambient))
 
 
 # --------------------------------------------------------------------------------------------
@@ -412,7 +422,7 @@ def render(ws: Workspace, doc: Any) -> dict[str, Any]:
     panels = [{"title": f"I_l = {scene.lights[0].diffuse[0]:g}",
                "image": png_data_url(result.image), "clip": clipping(scene, outputs)}]
     if req.highlight:
-        second = build_scene(ws, req, I_l=HIGHLIGHT_I_L)
+        second = with_intensity(scene, HIGHLIGHT_I_L)
         r2 = render_scene(second, numerics=req.numerics, shading=req.shading)
         panels.append({"title": f"I_l = {HIGHLIGHT_I_L:g}", "image": png_data_url(r2.image),
                        "clip": clipping(second, r2.outputs[0])})

@@ -52,7 +52,7 @@ def test_the_pages_are_served_with_a_policy_that_fetches_nothing_elsewhere(
         policy = r.headers["content-security-policy"]
         assert "default-src 'self'" in policy and "connect-src 'self'" in policy
         for src in re.findall(r'(?:src|href)="([^"]+)"', r.text):
-            assert src.startswith("/"), src  # only this server's own files
+            assert src.startswith("/") or src == "data:,", src  # this server's own files
             if src.startswith("/static/"):
                 assert client.get(src).status_code == 200, src
 

@@ -13,7 +13,7 @@ from typing import NoReturn
 from rich.console import Console
 
 from ..asm.errors import ProgramError, VPError
-from . import asm, run, scene, serve, tradeoff
+from . import asm, nv2a, run, scene, serve, tradeoff
 from .common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, UsageError
 
 
@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
                 "programs.")
     p.add_argument("--version", action="version", version=f"vpasm {version()}")
     sub = p.add_subparsers(dest="command", required=True)
-    for module in (asm, run, scene, tradeoff, serve):
+    for module in (asm, nv2a, run, scene, tradeoff, serve):
         module.add_commands(sub)
     return p
 

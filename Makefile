@@ -20,6 +20,7 @@ bench: $(STAMP) system-deps
 	$(PY) tests/bench/summary.py out/bench.json
 	$(PY) tests/bench/interleaved.py
 	$(PY) tests/bench/interleaved.py
+	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds tests/bench/bench_serve.py
 	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds --benchmark-sort=name tests/bench/bench_check.py
 
 # The assembler's fuzz targets (tests/test_fuzz.py) for FUZZ_EXAMPLES inputs in all, with

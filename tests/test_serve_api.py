@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import re
+import socket
 from pathlib import Path
 from typing import Any
 
@@ -373,6 +374,8 @@ def test_the_command_listens_on_loopback_by_default() -> None:
     sock = serve_app.listen(args.host, 0)
     try:
         assert sock.getsockname()[0] == "127.0.0.1"
+        # What makes asyncio set TCP_NODELAY on each connection (else +40 ms per answer).
+        assert sock.proto == socket.IPPROTO_TCP
     finally:
         sock.close()
     with pytest.raises(vpasm.InputError, match="a port is 0 to 65535"):

@@ -234,10 +234,13 @@ def listen(host: str, port: int) -> socket.socket:
     if not 0 <= port <= 65535:
         raise InputError(f"--port {port}: a port is 0 to 65535")
     try:
-        info = socket.getaddrinfo(host.strip("[]"), port, type=socket.SOCK_STREAM)[0]
-        sock = socket.socket(info[0], socket.SOCK_STREAM)
+        family, kind, proto, _, address = socket.getaddrinfo(
+            host.strip("[]"), port, type=socket.SOCK_STREAM, proto=socket.IPPROTO_TCP)[0]
+        # proto given, not 0: asyncio sets TCP_NODELAY only on sockets that say IPPROTO_TCP,
+        # and without it a small answer waits for the browser's delayed ACK (40 ms).
+        sock = socket.socket(family, kind, proto)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        sock.bind(info[4])
+        sock.bind(address)
         sock.listen(128)
     except OSError as exc:
         raise InputError(f"cannot listen on {host} port {port}: {exc.strerror or exc}") from None

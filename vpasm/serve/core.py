@@ -24,6 +24,7 @@ import math
 import re
 import shutil
 import tempfile
+import time
 import tomllib
 import weakref
 from collections.abc import Mapping
@@ -406,6 +407,7 @@ def difference(scene: Scene, numerics: str, got: Mapping[str, np.ndarray]
 def render(ws: Workspace, doc: Any) -> dict[str, Any]:
     """The scene view: the program over the sphere, drawn by `render_scene` (and at
     `HIGHLIGHT_I_L`), or the heat map against exact."""
+    started = time.perf_counter()
     req = SceneRequest.from_json(doc)
     scene = build_scene(ws, req)
     result = render_scene(scene, numerics=req.numerics, shading=req.shading)
@@ -418,6 +420,7 @@ def render(ws: Workspace, doc: Any) -> dict[str, Any]:
         out["panels"] = [{"title": f"|{req.numerics} − exact| over the spec's envelope",
                           "image": png_data_url(image)}]
         out["difference"] = stats
+        out["compute_ms"] = 1000 * (time.perf_counter() - started)
         return out
     panels = [{"title": f"I_l = {scene.lights[0].diffuse[0]:g}",
                "image": png_data_url(result.image), "clip": clipping(scene, outputs)}]
@@ -427,6 +430,7 @@ def render(ws: Workspace, doc: Any) -> dict[str, Any]:
         panels.append({"title": f"I_l = {HIGHLIGHT_I_L:g}", "image": png_data_url(r2.image),
                        "clip": clipping(second, r2.outputs[0])})
     out["panels"] = panels
+    out["compute_ms"] = 1000 * (time.perf_counter() - started)  # the server's share of a round trip
     return out
 
 

@@ -148,7 +148,8 @@ async function doRender() {
     const ms = performance.now() - started;
     const diff = doc.difference;
     $("render-info").textContent =
-      `${doc.vertices} vertices, ${doc.size[0]}×${doc.size[1]}; round trip ${ms.toFixed(0)} ms` +
+      `${doc.vertices} vertices, ${doc.size[0]}×${doc.size[1]}; round trip ${ms.toFixed(0)} ms ` +
+      `(the server's part ${doc.compute_ms.toFixed(0)} ms)` +
       (diff ? `; |${diff.numerics} − exact| up to ${num(diff.max_abs)} at ${diff.differing} vertices, ` +
         `at most ${num(diff.max_share)} of the spec's envelope (vertex ${diff.worst_vertex}); ` +
         "blue: none, yellow: the whole envelope, red: beyond it" : "");

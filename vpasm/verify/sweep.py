@@ -263,14 +263,15 @@ def _validate(point: SweepPoint, backend: str, numerics: str) -> SweepRow:
                     max_tolerance=r.max_tolerance, worst=r.worst)
 
 
-def _one_blas_thread() -> None:
-    """A local worker's initializer: one BLAS thread. The parallelism is the processes; the
-    equation's small (n, 3) x (3, 3) products gain nothing from BLAS threads, whose busy
-    waiting, N processes over, takes the cores from the work (Dask's workers get the same
-    through OPENBLAS_NUM_THREADS=1 and the like, its default)."""
+def _one_blas_thread() -> Any:
+    """One BLAS thread in this process (a local worker's initializer; the serial sweep's
+    context). The equation's small (n, 3) x (3, 3) products gain nothing from BLAS threads,
+    whose busy waiting takes the cores from the work: on 2 cores they made validate_lighting
+    2-3x slower, and the parallelism of a sweep is its processes. Dask's workers get the same
+    through OPENBLAS_NUM_THREADS=1 and the like, its default."""
     from threadpoolctl import threadpool_limits
 
-    threadpool_limits(1, user_api="blas")
+    return threadpool_limits(1, user_api="blas")
 
 
 def _local(points: Sequence[SweepPoint], backend: str, numerics: str, jobs: int
@@ -358,7 +359,8 @@ def sweep(points: Iterable[SweepPoint], backend: str = "simd", numerics: str = "
     elif (jobs or 1) > 1 and len(runnable) > 1:
         done = iter(_local(runnable, backend, numerics, min(jobs or 1, len(runnable))))
     else:
-        done = (_validate(p, backend, numerics) for p in runnable)
+        with _one_blas_thread():  # as a worker would run (the limit is lifted after)
+            done = iter([_validate(p, backend, numerics) for p in runnable])
     # The points that could not be read keep their places between the validated ones.
     return [next(done) if p.scene is not None else _validate(p, backend, numerics)
             for p in todo]

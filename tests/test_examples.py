@@ -33,7 +33,7 @@ def load(path: Path) -> np.ndarray:
 
 def test_every_example_has_a_test() -> None:
     tested = {"sphere_shading.py", "lighting_applet.py", "flat_vs_gouraud.py", "exercises.py",
-              "streaming.py"}
+              "streaming.py", "nv2a_inl.py"}
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -159,3 +159,19 @@ def test_streaming(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                      LectureLighting().constants(), ["HPOS", "COL0"])
     for name in ("HPOS", "COL0"):
         assert np.load(tmp_path / "out" / f"{name}.npy").tobytes() == want[name].tobytes()
+
+
+def test_nv2a_inl(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                  capsys: pytest.CaptureFixture[str]) -> None:
+    """The nxdk-style example: the include holds nv2a-vsh's golden words for the lecture
+    program, a C program compiled against it reads them (CI has a C compiler: nv2a-debug
+    needs one), and it decodes back."""
+    text = run_example("nv2a_inl.py", tmp_path, monkeypatch, capsys)
+    assert "13 instructions, 13 slots; with --pair 12 slots" in text
+    assert "a C program including it read 13 slots: the same words" in text
+    assert "decoded back: the same program" in text
+    golden = (EXAMPLES.parent / "tests" / "fixtures" / "nv2a" / "lecture_lighting.inl")
+    want = [line for line in golden.read_text().splitlines() if line.startswith("0x")]
+    got = [line.split("  //")[0] for line in (tmp_path / "lecture_lighting.inl").read_text()
+           .splitlines() if line.startswith("0x")]
+    assert got == want

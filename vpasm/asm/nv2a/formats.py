@@ -52,11 +52,11 @@ def write(mc: Microcode, fmt: str = "c") -> bytes:
         return b"".join(w.to_bytes(4, "little") for slot in mc.words for w in slot)
     mark = "//" if fmt == "c" else "#"
     name = escape_text(mc.source) if mc.source else "a program"
-    head = [
-        f"{mark} NV2A vertex program microcode of {name}: {len(mc.words)} slots of 4 words, "
-        f"{mc.instruction_count} instructions (vpasm encode)",
+    head = [  # the vpasm header first: the reader takes the first one it finds
         f"{mark} vpasm: {mc.version.value} attributes={mc.attributes}",
-        f"{mark} c[k] is NV2A constant {CONSTANT_BASE} + k",
+        f"{mark} NV2A vertex program microcode of {name}: {len(mc.words)} slots of 4 words, "
+        f"{mc.instruction_count} instructions (vpasm encode); c[k] is NV2A constant "
+        f"{CONSTANT_BASE} + k",
     ]
     lines = []
     for k, slot in enumerate(mc.words):

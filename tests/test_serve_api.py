@@ -67,6 +67,17 @@ def test_the_static_files_name_no_other_host() -> None:
         assert "@import" not in text and "fonts.g" not in text
 
 
+def test_the_wheel_ships_every_file_of_the_page() -> None:
+    import fnmatch
+    import tomllib
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert {"vpasm.serve", "vpasm.serve.static"} <= set(config["packages"])
+    patterns = config["package-data"]["vpasm.serve.static"]
+    for f in STATIC.iterdir():
+        assert any(fnmatch.fnmatch(f.name, pat) for pat in patterns), f.name
+
+
 def test_the_page_starts_from_the_lecture_scene(client: TestClient) -> None:
     d = client.get("/api/defaults").json()
     lecture = LectureTerms()

@@ -387,7 +387,12 @@ def test_the_command_listens_on_loopback_by_default() -> None:
         assert sock.getsockname()[0] == "127.0.0.1"
         # What makes asyncio set TCP_NODELAY on each connection (else +40 ms per answer).
         assert sock.proto == socket.IPPROTO_TCP
+        taken = sock.getsockname()[1]
+        with pytest.raises(vpasm.InputError, match=f"cannot listen on 127.0.0.1 port {taken}"):
+            serve_app.listen("127.0.0.1", taken)
     finally:
         sock.close()
+    assert serve_app.is_loopback("127.0.0.1") and serve_app.is_loopback("::1")
+    assert serve_app.is_loopback("localhost") and not serve_app.is_loopback("0.0.0.0")
     with pytest.raises(vpasm.InputError, match="a port is 0 to 65535"):
         serve_app.listen("127.0.0.1", 70000)

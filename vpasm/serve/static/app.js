@@ -12,6 +12,7 @@ const TERMS = [
   ["n_s", "n_s (specular exponent)", 0, 128, 1],
 ];
 const LIGHT = [["x", -2, 2, 0.1], ["y", -2, 2, 0.1], ["z", -2, 2, 0.1]];
+const SWITCHES = ["ambient", "diffuse", "specular"];  // the applet's "enable ..." boxes
 
 const state = {
   defaults: null,
@@ -120,6 +121,7 @@ async function runFormat() {
 function request() {
   const terms = {};
   for (const [key] of TERMS) terms[key] = parseFloat($(`term-${key}`).value);
+  for (const key of SWITCHES) terms[key] = $(`switch-${key}`).checked;
   return {
     source: $("source").value,
     depth: parseInt($("depth").value, 10),
@@ -298,7 +300,8 @@ async function main() {
     $("source").addEventListener("input", onEdit);
     $("source").addEventListener("scroll", syncScroll);
     $("fmt").addEventListener("click", runFormat);
-    for (const id of ["depth", "shading", "numerics", "view", "highlight"]) {
+    for (const id of ["depth", "shading", "numerics", "view", "highlight",
+      ...SWITCHES.map((k) => `switch-${k}`)]) {
       $(id).addEventListener("change", scheduleRender);
     }
     $("feeds-output").addEventListener("change", () => {

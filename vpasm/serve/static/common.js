@@ -45,6 +45,7 @@ function num(x) {
   if (x === null || x === undefined) return "–";
   if (typeof x === "string") return x;
   if (Number.isInteger(x) && Math.abs(x) < 1e7) return String(x);
+  if (Math.abs(x) < 1e-4 || Math.abs(x) >= 1e7) return x.toExponential(5).replace(/\.?0+e/, "e");
   const s = x.toPrecision(6);
   return s.includes("e") ? s : String(parseFloat(s));
 }

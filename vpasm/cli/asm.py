@@ -14,8 +14,8 @@ from rich.text import Text
 
 from .. import check, parse
 from .._io import write_atomic
-from ..asm import analysis
-from ..asm.errors import ProgramError, escape_text, render_all
+from ..asm import analysis, slicing
+from ..asm.errors import InputError, ProgramError, escape_text, render_all
 from ..asm.ir import Program
 from ..asm.isa import OUTPUT_INDEX
 from ..asm.printer import format_program
@@ -133,6 +133,11 @@ def cmd_info(args: argparse.Namespace, out: Console) -> int:
         "reads_before_write": [f"{_ins_ref(program, n)}: R{r}.{c} read before written (0.0)"
                                for n, r, c in analysis.reads_before_write(program)],
     }
+    if args.slice:  # ancestry: what the named output components depend on
+        try:
+            info["slice"] = slicing.describe(program, args.slice)
+        except InputError as exc:
+            raise UsageError(str(exc)) from None
     if args.json:
         print(json.dumps(info, indent=2))
         return EXIT_OK
@@ -146,7 +151,7 @@ def cmd_info(args: argparse.Namespace, out: Console) -> int:
         if isinstance(value, dict):
             value = ", ".join(f"{k}: {v}" for k, v in value.items()) or "-"
         elif isinstance(value, list):
-            value = "\n".join(value) if key.startswith(("dead", "reads")) else (
+            value = "\n".join(value) if key.startswith(("dead", "reads", "slice")) else (
                 ", ".join(value) or "-")
             value = value or "-"
         table.add_row(key.replace("_", " "), str(value))
@@ -191,5 +196,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     i.add_argument("file", metavar="FILE", help="a .vp file, or - for standard input")
     i.add_argument("--outputs", action="append", metavar="NAMES",
                    help="judge dead code for these outputs only (e.g. HPOS,COL0)")
+    i.add_argument("--slice", action="append", metavar="OUTPUT",
+                   help="list the instructions and components an output component depends on "
+                        "(e.g. o[COL0].x; repeatable)")
     i.add_argument("--json", action="store_true")
     i.set_defaults(func=cmd_info)

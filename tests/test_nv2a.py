@@ -393,6 +393,20 @@ def test_texture_outputs_beyond_four_are_refused() -> None:
     assert "o[TEX5] has no NV2A output register" in info.value.diagnostics[0].message
 
 
+def test_hand_built_programs_are_validated() -> None:
+    """encode takes IR built without the parser too: it is validated first."""
+    bad = Program(Version.VP10, (Instruction("MOV", DstReg(RegFile.OUTPUT, 0), (
+        SrcReg(RegFile.PARAM, 200),)),))
+    with pytest.raises(vpasm.ProgramError, match="param-out-of-range"):
+        nv2a.encode(bad)
+    mad = vpasm.parse("!!VP1.0\nMAD R0, v[0], c[0], R1;\nRCP R1.x, R2.x;\n"
+                      "MOV o[HPOS], v[0];\nEND\n").instructions
+    with pytest.raises(vpasm.InputError, match="port C"):
+        nv2a.encode_slot(nv2a.Slot(mac=mad[0], ilu=mad[1]))
+    with pytest.raises(vpasm.InputError, match="does not run on the ILU"):
+        nv2a.encode_slot(nv2a.Slot(ilu=mad[0]))
+
+
 def test_header_carries_kind_and_map() -> None:
     p = vpasm.parse("!!VP1.1\nMOV o[HPOS], v[OPOS];\nMOV o[TEX0], v[6];\nEND\n")
     text = nv2a.write(nv2a.encode(p, attributes="index")).decode()

@@ -327,7 +327,7 @@ def _judge(report: EmulatorReport, register: str, spec: np.ndarray, emu: np.ndar
     bound = np.stack([m.b.e for m in model], axis=1) * 2.0  # each side within e of exact
     exact = np.stack([m.b.v for m in model], axis=1)
     marks = np.stack([m.m for m in model], axis=1)
-    diff, _, beyond = compare(spec, emu, bound)
+    _, _, beyond = compare(spec, emu, bound)
     s64, e64 = spec.astype(np.float64), emu.astype(np.float64)
     same = (np.isnan(s64) & np.isnan(e64)) | (s64 == e64)
     unbounded = ~np.isfinite(bound)
@@ -349,7 +349,6 @@ def _judge(report: EmulatorReport, register: str, spec: np.ndarray, emu: np.ndar
     for v, c in zip(*np.nonzero(beyond), strict=True):
         report.beyond.append(Disagreement(int(v), register, "xyzw"[c], float(spec[v, c]),
                                           float(emu[v, c]), float(bound[v, c])))
-    del diff
 
 
 def _full(values: Any) -> np.ndarray:

@@ -17,6 +17,7 @@ from ..ir import Instruction, Program, RegFile, Span, SrcReg
 from ..isa import OUTPUT_NAMES, Version
 from ..printer import format_instruction
 from ..text import to_bytes
+from ..validate import validate
 from .layout import (
     CONSTANT_BASE,
     DEFAULT_ATTRIBUTES,
@@ -105,7 +106,7 @@ def encode_slot(slot: Slot, attributes: str = DEFAULT_ATTRIBUTES, final: bool = 
     """The four words of one slot (a ValueError if the slot breaks a pairing rule)."""
     problem = slot_problem(slot)
     if problem is not None:
-        raise ValueError(f"not one NV2A slot: {problem}")
+        raise InputError(f"not one NV2A slot: {problem}")
     amap = attribute_map(attributes)
     words = [0, 0, 0, 0]
     for port in "ABC":
@@ -192,7 +193,7 @@ def encode(program: Program, *, pair: bool = False, attributes: str = DEFAULT_AT
     """
     if not isinstance(program, Program):
         raise InputError(f"encode takes a Program, not {type(program).__name__}")
-    found = problems(program, attributes)
+    found = validate(program) or problems(program, attributes)  # a Program built by hand too
     if found:
         raise ProgramError(found, program.source, program.filename)
     if pair:

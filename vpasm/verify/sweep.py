@@ -304,8 +304,10 @@ def _client(address: str, jobs: int | None, timeout: float) -> Any:
         raise InputError("--dask needs Dask: pip install 'vpasm[dask]'") from None
     if address == "local":
         # One thread per worker: a task is one scene, and the simd executor has its own threads.
+        # The scheduler's HTTP server on a free local port: None still takes :8787 (with a
+        # warning where another cluster has it).
         cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address="127.0.0.1:0")
         return Client(cluster)
     if jobs is not None:
         raise InputError(f"--jobs sizes a local pool or --dask local; the cluster at {address} "

@@ -210,6 +210,8 @@ def test_shipped_round_trip(name: str, program: Program, fmt: str) -> None:
         assert back.version is program.version
         if not pair:
             assert back == nv2a.lower(program)
+        else:  # the paired code computes the same bits under spec
+            assert run_same(program, back, 5)
         assert nv2a.decode(nv2a.read(nv2a.write(mc, fmt), fmt),
                            version=program.version) == back
 

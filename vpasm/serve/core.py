@@ -49,7 +49,7 @@ from ..scene.render import error_image, render_scene
 from ..scene.terms import LectureTerms
 
 #: The largest request body the server reads (bytes), and the longest program text (characters):
-#: a program has at most 256 instructions, which fit in a few kilobytes of text.
+#: a program has at most 128 instructions, which fit in a few kilobytes even with comments.
 MAX_BODY: Final = 256 * 1024
 MAX_SOURCE: Final = 64 * 1024
 #: The most vertices one request may run, and so the deepest sphere (12 * 4^depth vertices).
@@ -103,7 +103,7 @@ class Workspace:
 # --------------------------------------------------------------------------------------------
 
 
-def _object(doc: Any, what: str = "the request") -> dict[str, Any]:
+def json_object(doc: Any, what: str = "the request") -> dict[str, Any]:
     if not isinstance(doc, dict):
         raise RequestError(f"{what} must be a JSON object, not {_kind(doc)}")
     return doc
@@ -121,7 +121,7 @@ def _kind(value: Any) -> str:
     return {dict: "an object", list: "a list"}.get(type(value), type(value).__name__)
 
 
-def _keys(doc: dict[str, Any], allowed: tuple[str, ...], what: str) -> None:
+def only_keys(doc: dict[str, Any], allowed: tuple[str, ...], what: str) -> None:
     unknown = sorted(set(doc) - set(allowed))
     if unknown:
         raise RequestError(f"{what}: unknown key {unknown[0]!r}; the keys are "
@@ -185,10 +185,10 @@ class SceneRequest:
             "highlight")
 
     @classmethod
-    def from_json(cls, doc: Any, extra: tuple[str, ...] = ()) -> SceneRequest:
-        doc = _object(doc)
-        _keys(doc, cls.KEYS + extra, "the request")
-        terms = _object(doc.get("terms", {}), "terms")
+    def from_json(cls, doc: Any) -> SceneRequest:
+        doc = json_object(doc)
+        only_keys(doc, cls.KEYS, "the request")
+        terms = json_object(doc.get("terms", {}), "terms")
         highlight = doc.get("highlight", True)
         if not isinstance(highlight, bool):
             raise RequestError(f"highlight: expected true or false, got {_kind(highlight)}")
@@ -284,8 +284,8 @@ def feeds(program: Program) -> dict[str, list[str]]:
 def check(doc: Any) -> dict[str, Any]:
     """``vpasm check`` of the editor's text; when it is valid, also its instructions (line,
     canonical text) and which of them feed each output."""
-    doc = _object(doc)
-    _keys(doc, ("source",), "the request")
+    doc = json_object(doc)
+    only_keys(doc, ("source",), "the request")
     source = source_of(doc)
     found = check_program(source, "program.vp")
     out: dict[str, Any] = {"ok": not any(d.severity == "error" for d in found),
@@ -301,8 +301,8 @@ def check(doc: Any) -> dict[str, Any]:
 
 def fmt(doc: Any) -> dict[str, Any]:
     """``vpasm fmt``: the canonical text (comments kept)."""
-    doc = _object(doc)
-    _keys(doc, ("source",), "the request")
+    doc = json_object(doc)
+    only_keys(doc, ("source",), "the request")
     return {"text": format_program(parse(source_of(doc), "program.vp"))}
 
 
@@ -487,7 +487,7 @@ def nearest_vertex(hpos: np.ndarray, indices: np.ndarray, size: tuple[int, int],
 def pick(ws: Workspace, doc: Any) -> dict[str, Any]:
     """The vertex nearest the clicked pixel, its inputs and its `trace`, with the live masks of
     each instruction towards each output (the contributing instructions)."""
-    doc = _object(doc)
+    doc = json_object(doc)
     req = SceneRequest.from_json({k: v for k, v in doc.items() if k not in ("x", "y")})
     for k in ("x", "y"):
         if k not in doc:

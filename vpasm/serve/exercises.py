@@ -21,7 +21,7 @@ import numpy as np
 from .. import parse, run
 from ..asm.analysis import live_masks, usage
 from ..asm.isa import OUTPUT_INDEX
-from .core import NUMERICS, RequestError, _keys, _object, source_of
+from .core import NUMERICS, RequestError, json_object, only_keys, source_of
 
 #: |answer - float64| allowed per component: relative to the answer's size, at least absolute.
 TOLERANCE: Final = 1e-5
@@ -185,8 +185,8 @@ def check_exercise(exercise_id: str, doc: Any) -> dict[str, Any]:
         raise RequestError(f"no exercise {exercise_id!r}; the exercises are "
                            + ", ".join(EXERCISES))
     e = EXERCISES[exercise_id]
-    doc = _object(doc)
-    _keys(doc, ("source", "numerics"), "the request")
+    doc = json_object(doc)
+    only_keys(doc, ("source", "numerics"), "the request")
     numerics = doc.get("numerics", "spec")
     if numerics not in NUMERICS:
         raise RequestError(f"numerics: expected one of {', '.join(NUMERICS)}")

@@ -531,5 +531,6 @@ def pick(ws: Workspace, doc: Any) -> dict[str, Any]:
 
 
 __all__ = ["MAX_BODY", "MAX_DEPTH", "MAX_SOURCE", "MAX_VERTICES", "RequestError", "SceneRequest",
-           "TooLarge", "Workspace", "build_scene", "check", "fmt", "lecture_defaults", "pick",
-           "programs", "render"]
+           "TooLarge", "Workspace", "build_scene", "check", "diagnostic_json", "difference",
+           "feeds", "fmt", "json_object", "lecture_defaults", "nearest_vertex", "only_keys",
+           "pick", "programs", "render", "source_of", "with_intensity"]

@@ -268,26 +268,10 @@ def _is_folder(name: str) -> bool:
     return name.endswith(("/", os.sep)) or (p.is_dir() and p.suffix != ".npz") or not p.suffix
 
 
-@contextlib.contextmanager
 def _dask_client(address: str) -> Any:
-    """A dask.distributed Client: of a new cluster of this machine's cores for ``local``."""
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError:
-        raise InputError("--dask needs Dask: pip install 'vpasm[dask]'") from None
-    from ..sim.backends.simd import default_threads
+    from ..sim.stream import dask_cluster
 
-    if address == "local":
-        with LocalCluster(n_workers=default_threads(), threads_per_worker=1, processes=True,
-                          dashboard_address=":0") as cluster, Client(cluster) as client:
-            yield client
-        return
-    try:
-        client = Client(address, timeout=DASK_CONNECT_TIMEOUT)
-    except (OSError, ValueError, TimeoutError) as exc:
-        raise InputError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
-    with client:
-        yield client
+    return dask_cluster(address, timeout=DASK_CONNECT_TIMEOUT)
 
 
 def _as_dask(value: Any) -> Any:

@@ -238,6 +238,43 @@ def run_to(folder: str | Path, program: ProgramLike,
 
 # ---------------------------------------------------------------------------------------- Dask
 
+@contextlib.contextmanager
+def dask_cluster(address: str, workers: int | None = None, timeout: float = 10.0
+                 ) -> Iterator[Any]:
+    """A dask.distributed Client, closed (with its cluster) on exit: for ``local`` a new
+    LocalCluster of ``workers`` processes (default one per core), one thread each (a task is
+    a chunk or a scene, and the executors bring their own threads); else the scheduler at
+    ``address``, reached within ``timeout`` seconds. Every failure is one `InputError`."""
+    try:
+        from distributed import Client, LocalCluster
+        from distributed.comm.addressing import get_address_host_port, normalize_address
+    except ImportError:
+        raise InputError("--dask needs Dask: pip install 'vpasm[dask]'") from None
+    if address == "local":
+        # The scheduler's HTTP server on a free local port (None still takes :8787, with a
+        # warning where another cluster has it).
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                          dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as c:
+            yield c
+        return
+    if workers is not None:
+        raise InputError(f"a worker count sizes --dask local; the cluster at {address} has its "
+                         "own workers")
+    try:
+        # Checked first: a Client that fails on a malformed address prints a traceback later,
+        # when it is collected.
+        get_address_host_port(normalize_address(address))
+    except ValueError as exc:
+        raise InputError(f"--dask {address!r}: not a scheduler address ({exc}); e.g. "
+                         "tcp://host:8786, or local") from None
+    try:
+        client = Client(address, timeout=timeout)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(f"--dask {address}: cannot reach the scheduler: {exc}") from None
+    with client:
+        yield client
+
+
 def is_dask(value: Any) -> bool:
     """Whether ``value`` is a Dask array (without importing Dask when it is not)."""
     return type(value).__module__.startswith("dask.") and hasattr(value, "to_delayed")

@@ -29,6 +29,7 @@ from typing import Any, Final
 
 from ..asm.errors import InputError, VPError
 from ..scene.files import SCENES, Scene, load_scene, scene_from_dict
+from ..sim.stream import dask_cluster
 from .lighting import WorstVertex, validate_lighting
 
 __all__ = [
@@ -294,49 +295,12 @@ def _local(points: Sequence[SweepPoint], backend: str, numerics: str, jobs: int
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _client(address: str, jobs: int | None, timeout: float) -> Any:
-    """A dask.distributed Client: a LocalCluster of ``jobs`` worker processes (default: the
-    machine's cores) for ``local``, else the scheduler at ``address``."""
-    try:
-        from distributed import Client, LocalCluster
-        from distributed.comm.addressing import get_address_host_port, normalize_address
-    except ImportError:
-        raise InputError("--dask needs Dask: pip install 'vpasm[dask]'") from None
-    if address == "local":
-        # One thread per worker: a task is one scene, and the simd executor has its own threads.
-        # The scheduler's HTTP server on a free local port: None still takes :8787 (with a
-        # warning where another cluster has it).
-        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                               dashboard_address="127.0.0.1:0")
-        return Client(cluster)
-    if jobs is not None:
-        raise InputError(f"--jobs sizes a local pool or --dask local; the cluster at {address} "
-                         "has its own workers")
-    try:
-        # Checked first: a Client that fails on a malformed address prints a traceback later,
-        # when it is collected.
-        get_address_host_port(normalize_address(address))
-    except ValueError as exc:
-        raise InputError(f"--dask {address!r}: not a scheduler address ({exc}); e.g. "
-                         "tcp://host:8786, or local") from None
-    try:
-        return Client(address, timeout=timeout)
-    except OSError as exc:
-        raise InputError(f"--dask {address}: cannot reach the scheduler: {exc}") from None
-
-
 def _dask(points: Sequence[SweepPoint], backend: str, numerics: str, address: str,
           jobs: int | None, timeout: float) -> list[SweepRow]:
-    client = _client(address, jobs, timeout)
-    cluster = client.cluster if address == "local" else None
-    try:
+    with dask_cluster(address, jobs, timeout) as client:
         futures = client.map(_validate, list(points), backend=backend, numerics=numerics,
                              pure=False)
         return list(client.gather(futures))
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def sweep(points: Iterable[SweepPoint], backend: str = "simd", numerics: str = "spec", *,

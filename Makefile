@@ -39,7 +39,8 @@ lint: $(STAMP)
 system-deps:
 	@sh .ci/system-deps.sh
 
-$(STAMP): pyproject.toml
+# The system packages first: pip builds nv2a-debug's C emulator with them.
+$(STAMP): pyproject.toml | system-deps
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test,dask]'

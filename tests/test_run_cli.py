@@ -133,3 +133,15 @@ def test_run_check_finite_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert main(["run", str(prog), "--attr", f"0={tmp_path / 'v.npy'}", "--check-finite"]) == 1
     out = capsys.readouterr().out
     assert "COL0: 1 of 2 vertices non-finite" in out and "RSQ" in out
+
+
+def test_trace_a_register_that_keeps_its_nan_is_unchanged() -> None:
+    """NaN != NaN must not make a register that kept its value look changed; a zero whose sign
+    flips is a change (the bits differ)."""
+    steps = vpasm.trace("!!VP1.0\nMOV R0, v[0];\nMOV R0, v[0];\nMOV R0.x, -R0.w;\n"
+                        "MOV R0.x, R0.w;\nMOV o[HPOS], R0;\nEND",
+                        {"OPOS": (np.nan, 1.0, 2.0, 0.0)})
+    assert "R0" in steps[0].changed
+    assert steps[1].changed == {}  # the same NaN again
+    before, after = steps[3].changed["R0"]  # -0 becomes +0
+    assert np.signbit(before[0]) and not np.signbit(after[0])

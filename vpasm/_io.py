@@ -1,14 +1,18 @@
-"""Files in and out of vpasm: where the programs and example scenes that ship with it are, and
-the atomic write every layer that writes (the CLI, rendering, the main job) shares, so that
-none of them imports the command line for it."""
+"""Files in and out of vpasm: where the programs and example scenes that ship with it are, the
+atomic write every layer that writes (the CLI, rendering, the main job) shares, and the strict
+JSON every ``--json`` and the teaching page write, so that none of them imports the command line
+for it."""
 
 from __future__ import annotations
 
 import errno
+import json
+import math
 import os
 import stat
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from .asm.errors import InputError
 
@@ -105,3 +109,23 @@ def _replace(real: Path, data: bytes, st: os.stat_result | None) -> bool:
         Path(tmp).unlink(missing_ok=True)
         raise
     return True
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with every float JSON can hold as it is, and NaN / ±Inf as the strings
+    "NaN", "Infinity", "-Infinity" (the names JavaScript's Number() reads back); NumPy arrays
+    and scalars as their Python values."""
+    if hasattr(value, "tolist") and not isinstance(value, list | tuple | dict | str):
+        value = value.tolist()  # an ndarray or a NumPy scalar
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
+    return value
+
+
+def json_text(doc: Any) -> str:
+    """Strict JSON (see `_json_safe`; ``allow_nan=False`` holds it to that)."""
+    return json.dumps(_json_safe(doc), indent=2, allow_nan=False)

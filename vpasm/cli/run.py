@@ -9,8 +9,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
-import json
-import math
 import os
 import re
 import time
@@ -31,6 +29,7 @@ from rich.table import Table
 from rich.text import Text
 
 from .. import parse
+from .._io import json_text
 from ..asm.errors import InputError
 from ..sim.runtime import (
     attribute_index,
@@ -139,27 +138,6 @@ def parse_constants(table: str | None, items: list[str] | None) -> np.ndarray:
         values = _numbers(m.group(3), f"--const c[{index}]")
         consts[index, : len(values)] = values
     return consts
-
-
-def _json_safe(value: Any) -> Any:
-    """``value`` with every float JSON can hold as it is, and NaN / ±Inf as the strings
-    "NaN", "Infinity", "-Infinity" (the names JavaScript's Number() reads back)."""
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _json_safe(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
-    return value
-
-
-def json_text(doc: Any) -> str:
-    """Strict JSON for ``--json`` (see `_json_safe`; ``allow_nan=False`` holds it to that)."""
-    return json.dumps(_json_safe(doc), indent=2, allow_nan=False)
 
 
 def _column_stats(a: np.ndarray) -> tuple[list[Any], list[Any]]:

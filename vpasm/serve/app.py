@@ -2,7 +2,7 @@
 static page (plain HTML, JavaScript and CSS shipped in the package; nothing is fetched from
 anywhere else), and `serve`, which runs it with uvicorn.
 
-Every answer is strict JSON (`vpasm.cli.run.json_text`: NaN and infinities as strings). A bad
+Every answer is strict JSON (`vpasm._io.json_text`: NaN and infinities as strings). A bad
 request is a JSON error the page shows: 400 with ``error`` (the one line, or a program's
 diagnostics rendered as the command line renders them) and ``diagnostics`` for a program that
 does not assemble, 413 for a request over the size limits, 404 and 405 for a wrong address or
@@ -35,8 +35,8 @@ from starlette.responses import FileResponse, Response
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
+from .._io import json_text
 from ..asm.errors import InputError, ProgramError, VPError
-from ..cli.run import json_text
 from . import core, exercises
 from .core import MAX_BODY, TooLarge, Workspace
 

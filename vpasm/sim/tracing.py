@@ -68,6 +68,13 @@ def trace(program: ProgramLike, attributes: Mapping[int | str, Any] | None = Non
     return _trace_inputs(inputs.program, inputs.attributes, inputs.constants, numerics)
 
 
+def _same(a: Vector | int, b: Vector | int) -> bool:
+    """Whether a register kept its value: bit for bit, so a NaN that stays is no change and
+    -0 becoming +0 is one."""
+    return np.array_equal(np.asarray(a, dtype=np.float64).view(np.int64),
+                          np.asarray(b, dtype=np.float64).view(np.int64))
+
+
 def _trace_inputs(program: Any, attributes: dict[int, np.ndarray], constants: np.ndarray,
                   numerics: str) -> list[TraceStep]:
     policy = nm.get(numerics)
@@ -79,7 +86,7 @@ def _trace_inputs(program: Any, attributes: dict[int, np.ndarray], constants: np
         ins = step.instruction
         name = "A0.x" if ins.opcode == "ARL" else ins.dst.register_text()
         after = _snapshot(m, ins.dst.file, ins.dst.index)
-        changed = {name: (before, after)} if before != after else {}
+        changed = {name: (before, after)} if not _same(before, after) else {}
         result = int(np.asarray(step.result).reshape(-1)[0]) if ins.opcode == "ARL" \
             else _vec(step.result)
         steps.append(TraceStep(step.index, ins.span.line, format_instruction(ins), operands,

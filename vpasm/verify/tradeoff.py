@@ -22,7 +22,6 @@ them) `measure` runs every available combination of executor and numerics policy
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import platform
@@ -154,15 +153,13 @@ class Report:
                 return {k: plain(v) for k, v in x.items()}
             if isinstance(x, list | tuple):
                 return [plain(v) for v in x]
-            if isinstance(x, float) and not math.isfinite(x):
-                return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
             return x
 
         d = plain({k: getattr(self, k) for k in (
             "program", "outputs", "vertices", "sample", "machine", "requirement",
             "extreme_vertices", "disagreements", "unavailable", "defects")})
         d["rows"] = [{**plain(r), "label": r.combination.label, "max_ulp": r.max_ulp,
-                      "envelope": plain(r.envelope), "inside": r.inside} for r in self.rows]
+                      "envelope": r.envelope, "inside": r.inside} for r in self.rows]
         d["extremes"] = [{**plain(e), "label": e.combination.label} for e in self.extremes]
         return d
 
@@ -625,4 +622,7 @@ def plot(report: Report, path: str | Path) -> Path:
 
 
 def to_json(report: Report) -> str:
-    return json.dumps(report.as_dict(), indent=2)
+    """The report as strict JSON (NaN and infinities as "NaN", "Infinity": `_io.json_text`)."""
+    from .._io import json_text
+
+    return json_text(report.as_dict())

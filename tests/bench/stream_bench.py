@@ -51,8 +51,11 @@ else:
     t0 = time.perf_counter()
     vpasm.run_to(f"{folder}/out", src, files, consts, overwrite=True, client=client)
     seconds = time.perf_counter() - t0
-print(json.dumps({"seconds": seconds,
-                  "peak_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}))
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+if mode == "dask":  # the workers are processes of their own: the largest of their peaks
+    peaks = client.run(lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+    peak = max(peak, *peaks.values())
+print(json.dumps({"seconds": seconds, "peak_rss": peak}))
 """
 
 
@@ -98,7 +101,7 @@ def main() -> None:
     if args.dask:
         rows.append(("streamed, 2-worker LocalCluster", n, child("dask", folder, n)))
     table = Table(title=f"lecture program, spec, {PROGRAM.name}")
-    for col in ("run", "vertices", "seconds", "M vertices/s", "peak RSS (MiB)",
+    for col in ("run", "vertices", "seconds", "M vertices/s", "peak RSS (MiB, largest process)",
                 "data (MiB)"):
         table.add_column(col, justify="right" if col != "run" else "left")
     for name, count, r in rows:

@@ -145,3 +145,21 @@ def test_trace_a_register_that_keeps_its_nan_is_unchanged() -> None:
     assert steps[1].changed == {}  # the same NaN again
     before, after = steps[3].changed["R0"]  # -0 becomes +0
     assert np.signbit(before[0]) and not np.signbit(after[0])
+
+
+def test_trace_marks_the_lines_that_feed_an_output(capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 13, item 5: trace marks the contributing lines (the slice `vpasm info --slice`
+    gives), for the requested output components or, by default, every output written."""
+    lecture = str(Path(__file__).resolve().parent.parent / "programs" / "lecture_lighting.vp")
+    args = ["trace", lecture, "--attr", "OPOS=1,2,3,1", "--attr", "NRML=0,0,1", "--json"]
+    assert main([*args, "--slice", "o[HPOS].x"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["contributes"] for r in rows] == ["x"] + [""] * 12
+    assert main([*args, "--slice", "o[COL0].y"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    fed = [r["instruction"].split()[0] for r in rows if r["contributes"]]
+    assert fed == ["DP3"] * 5 + ["MOV", "LIT", "MAD", "MAD"]  # the normal, N.L, N.H, s, LIT...
+    assert main(args) == 0  # default: every output the program writes, so every line
+    assert all(r["contributes"] for r in json.loads(capsys.readouterr().out))
+    assert main([*args, "--slice", "o[TEX9]"]) == 1
+    assert "no output component" in capsys.readouterr().err

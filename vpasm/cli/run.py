@@ -318,23 +318,44 @@ def cmd_trace(args: argparse.Namespace, out: Console) -> int:
             attributes[k] = np.asarray(v[args.vertex])
     constants = parse_constants(args.constants, args.const)
     steps = trace(program, attributes, constants, args.numerics)
+    feeds = _contributing(program, args.slice)
     if args.json:
-        print(json_text([s.as_dict() for s in steps]))
+        print(json_text([{**s.as_dict(), "contributes": m} for s, m in zip(steps, feeds,
+                                                                           strict=True)]))
         return 0
-    table = Table(title=f"{args.file} (numerics {args.numerics})")
-    for col in ("line", "instruction", "operands (after swizzle, negation)", "result",
+    what = ", ".join(args.slice) if args.slice else "the outputs it writes"
+    table = Table(title=f"{args.file} (numerics {args.numerics}; * = feeds {what})")
+    for col in ("", "line", "instruction", "operands (after swizzle, negation)", "result",
                 "mask", "changed"):
         table.add_column(col, overflow="fold")
 
     def vec(v: Any) -> str:
         return str(v) if isinstance(v, int) else "(" + ", ".join(f"{x:.6g}" for x in v) + ")"
 
-    for s in steps:
+    for s, m in zip(steps, feeds, strict=True):
         changed = "\n".join(f"{k}: {vec(a)} -> {vec(b)}" for k, (a, b) in s.changed.items())
-        table.add_row(str(s.line), s.text, "\n".join(vec(o) for o in s.operands),
-                      vec(s.result), s.mask, changed or "-")
+        table.add_row(f"*.{m}" if m else "", str(s.line), s.text,
+                      "\n".join(vec(o) for o in s.operands), vec(s.result), s.mask,
+                      changed or "-")
     out.print(table)
     return 0
+
+
+def _contributing(program: Any, targets: list[str] | None) -> list[str]:
+    """Per instruction, the components of its result that feed ``targets`` (o[NAME].xyzw,
+    repeatable; default every output the program writes): ancestry, as `vpasm info --slice`."""
+    from ..asm.analysis import live_masks
+    from ..asm.slicing import parse_target, slice_masks
+
+    if program.is_state_program:  # its results are c[] writes: every instruction counts
+        return live_masks(program)
+    if not targets:
+        return live_masks(program)
+    wanted: dict[int, str] = {}
+    for text in targets:
+        index, comps = parse_target(text)
+        wanted[index] = "".join(c for c in "xyzw" if c in wanted.get(index, "") + comps)
+    return slice_masks(program, wanted)
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -375,6 +396,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     t = sub.add_parser("trace", help="trace one vertex instruction by instruction")
     common(t)
     t.add_argument("--vertex", type=int, default=0, help="which vertex of .npy attributes")
+    t.add_argument("--slice", action="append", metavar="o[NAME].xyzw",
+                   help="mark the lines that feed this output component (repeatable; default: "
+                   "every output the program writes)")
     t.set_defaults(func=cmd_trace)
     add_crosscheck(sub)
 

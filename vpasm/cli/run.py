@@ -175,12 +175,7 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
     program = _program(args.file)
     attributes = parse_attributes(args.attr)
     constants = parse_constants(args.constants, args.const)
-    outputs = [o for part in args.outputs for o in part.split(",")] if args.outputs else None
-    options: dict[str, Any] = {}
-    if args.threads is not None:
-        options["threads"] = args.threads
-    if args.jit:
-        options["jit"] = args.jit
+    outputs, options = _run_options(args)
     # The run checks its own memory; the archive is built in memory and then written (two
     # more copies of the outputs): refuse before running what could not be written.
     inputs = prepare(program, attributes, constants, outputs, args.numerics, args.vertices)
@@ -239,6 +234,18 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
     return 1 if report is not None and not report.ok else 0
 
 
+def _run_options(args: argparse.Namespace) -> tuple[list[str] | None, dict[str, Any]]:
+    """The outputs asked for (``--outputs``, comma lists, repeatable) and the executor options
+    (``--threads``, ``--jit``) of a ``vpasm run``."""
+    outputs = [o for part in args.outputs for o in part.split(",")] if args.outputs else None
+    options: dict[str, Any] = {}
+    if args.threads is not None:
+        options["threads"] = args.threads
+    if args.jit:
+        options["jit"] = args.jit
+    return outputs, options
+
+
 def _is_folder(name: str) -> bool:
     """Whether ``--out NAME`` means a folder of .npy files: an existing folder, a name ending
     in a separator, or a name without a suffix."""
@@ -274,12 +281,7 @@ def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
     program = _program(args.file)
     attributes = parse_attributes(args.attr, mapped=True)
     constants = parse_constants(args.constants, args.const)
-    outputs = [o for part in args.outputs for o in part.split(",")] if args.outputs else None
-    options: dict[str, Any] = {}
-    if args.threads is not None:
-        options["threads"] = args.threads
-    if args.jit:
-        options["jit"] = args.jit
+    outputs, options = _run_options(args)
     columns = [TextColumn("{task.description}"), BarColumn(),
                TextColumn("{task.completed:,}/{task.total:,} vertices"), _Rate(),
                TimeRemainingColumn()]

@@ -133,3 +133,21 @@ def test_crosscheck_arl_near_an_integer_times_zero_is_unbounded() -> None:
     tex0 = next(o for o in fast.outputs if o.name == "TEX0")
     assert tex0.unbounded == 16 and tex0.beyond == 0
     assert tex0.max_abs == np.inf  # simd's NaN against GL's 0, not "0"
+
+
+def test_exp_overflow_bound_covers_the_spec_zero_and_the_fraction() -> None:
+    """EXP of t >= 128: float32 sides give (+Inf, 0, +Inf), exact keeps y = t - floor(t); the
+    bound on y covers both. EXP(+-Inf) has y = 0 exactly on every side."""
+    src = "!!VP1.0\nEXP o[COL0], v[0].x;\nMOV o[HPOS], v[0];\nEND"
+    attrs = {"OPOS": np.array([[200.75, 0, 0, 1], [np.inf, 0, 0, 1], [-np.inf, 0, 0, 1],
+                               [3.25, 0, 0, 1]], np.float32)}
+    bounds, machine = output_bounds(prepare(src, attrs, None, ["COL0"], "spec"))
+    y = machine.outputs[1][1]
+    assert y.v[0] == 0.75 and bounds[1][0, 1] >= 2 * 0.75  # 0 or 0.75, either side
+    assert y.v[1] == 0.0 and bounds[1][1, 1] == 0.0
+    assert y.v[2] == 0.0 and bounds[1][2, 1] == 0.0
+    assert y.v[3] == 0.25 and bounds[1][3, 1] < 1e-6  # an ordinary t is tight
+    spec = vpasm.run(src, attrs, outputs=["COL0"], numerics="spec")["COL0"][:, 1]
+    exact = vpasm.run(src, attrs, outputs=["COL0"], numerics="exact")["COL0"][:, 1]
+    assert list(spec[:3]) == [0.0, 0.0, 0.0] and exact[0] == 0.75  # the two sides covered
+    assert cc.crosscheck(src, attrs, n=4).ok

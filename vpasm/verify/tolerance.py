@@ -210,6 +210,14 @@ class Bounds(Arithmetic):
                 b.v = np.where(under | maybe, 0.0, b.v)
                 b.e = np.where(under & (t.e == 0), 0.0, np.where(under, INF, b.e))
                 b.e = np.where(maybe, np.maximum(b.e, edge), b.e)
+            # EXP's overflow special value (+Inf, 0, +Inf): a float32 side overflows from
+            # floor(t) = 128 on and gives y = 0 where a float64 side (exact) keeps the fraction,
+            # so y is either; EXP(+-Inf) has y = 0 on every side.
+            y = out[1]
+            y.e = np.where(f >= 128, np.maximum(y.e, np.abs(y.v)), y.e)
+            infinite = np.isinf(t.v) & (t.e == 0)
+            y.v = np.where(infinite, 0.0, y.v)
+            y.e = np.where(infinite, 0.0, y.e)
         return out
 
     @staticmethod

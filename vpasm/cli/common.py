@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..asm.errors import VPError, escape_text
 from ..asm.text import source_text
@@ -38,3 +39,10 @@ def read_source(path: str) -> str:
     except ValueError as exc:  # a NUL in the name
         raise UsageError(f"{name}: cannot read: {exc}") from None
     return source_text(data)
+
+
+def read_program(path: str) -> Any:
+    """The validated program in file ``path`` (``-``: standard input, as `read_source`)."""
+    from .. import parse
+
+    return parse(read_source(path), path)

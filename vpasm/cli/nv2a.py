@@ -8,11 +8,10 @@ from pathlib import Path
 
 from rich.console import Console
 
-from .. import parse
 from .._io import write_atomic
 from ..asm import nv2a
 from ..asm.printer import format_program
-from .common import EXIT_OK, UsageError, read_source
+from .common import EXIT_OK, UsageError, read_program
 
 VERSIONS = ("VP1.0", "VP1.1", "VSP1.0")
 
@@ -29,7 +28,7 @@ def _emit(data: bytes, output: str | None, binary: bool) -> None:
 
 
 def cmd_encode(args: argparse.Namespace, out: Console) -> int:
-    program = parse(read_source(args.file), args.file)
+    program = read_program(args.file)
     fmt = nv2a.format_for(args.output or "", args.format)
     mc = nv2a.encode(program, pair=args.pair, attributes=args.attributes)
     mc = nv2a.Microcode(mc.version, mc.attributes, mc.slots, mc.words, Path(args.file).name)

@@ -28,7 +28,6 @@ from rich.progress import (
 from rich.table import Table
 from rich.text import Text
 
-from .. import parse
 from .._io import json_text
 from ..asm.errors import InputError
 from ..sim.runtime import (
@@ -41,7 +40,7 @@ from ..sim.runtime import (
     run,
 )
 from ..sim.tracing import check_finite, trace
-from .common import UsageError, read_source
+from .common import UsageError, read_program
 
 #: Seconds to wait for a --dask scheduler before saying it cannot be reached.
 DASK_CONNECT_TIMEOUT = 10
@@ -150,10 +149,6 @@ def _column_stats(a: np.ndarray) -> tuple[list[Any], list[Any]]:
         return np.nanmin(a, 0).tolist(), np.nanmax(a, 0).tolist()
 
 
-def _program(path: str) -> Any:
-    return parse(read_source(path), path)
-
-
 def cmd_run(args: argparse.Namespace, out: Console) -> int:
     from .._io import write_atomic
 
@@ -172,7 +167,7 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
             raise InputError(f"--out {args.out!r} is a folder")
         if not target.resolve().parent.is_dir():
             raise InputError(f"--out {args.out!r}: no such folder")
-    program = _program(args.file)
+    program = read_program(args.file)
     attributes = parse_attributes(args.attr)
     constants = parse_constants(args.constants, args.const)
     outputs, options = _run_options(args)
@@ -260,10 +255,12 @@ def _dask_client(address: str) -> Any:
 
 
 def _as_dask(value: Any) -> Any:
+    """Per-vertex data as a Dask array of 8 row chunks (tasks for every worker); a current
+    value as it is."""
     import dask.array as da
 
     a = np.asarray(value)
-    return da.from_array(a, chunks=(max(1, len(a) // 8 or 1), -1)) if a.ndim == 2 else value
+    return da.from_array(a, chunks=(max(1, -(-len(a) // 8)), -1)) if a.ndim == 2 else value
 
 
 class _Rate(ProgressColumn):
@@ -278,7 +275,7 @@ def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
 
     if args.check_finite:
         raise InputError("--check-finite runs in memory; it does not go with --out FOLDER")
-    program = _program(args.file)
+    program = read_program(args.file)
     attributes = parse_attributes(args.attr, mapped=True)
     constants = parse_constants(args.constants, args.const)
     outputs, options = _run_options(args)
@@ -311,7 +308,7 @@ def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
 
 
 def cmd_trace(args: argparse.Namespace, out: Console) -> int:
-    program = _program(args.file)
+    program = read_program(args.file)
     attributes = parse_attributes(args.attr)
     for k, v in list(attributes.items()):
         if np.ndim(v) == 2:  # per-vertex data: pick the vertex asked for
@@ -411,7 +408,7 @@ __all__ = ["add_commands"]
 def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
     from ..verify.crosscheck import crosscheck
 
-    program = _program(args.file)
+    program = read_program(args.file)
     # Only what is given is fixed: without --attr the attributes are random (--vertices of
     # them) even when --const or --constants fix the parameters.
     attributes = parse_attributes(args.attr) if args.attr else None

@@ -48,7 +48,7 @@ def parse_samples(text: str) -> int:
     return n
 
 
-def _load_scene(path: str, load: Callable[[str], Any] | None = None) -> Any:
+def load_scene_arg(path: str, load: Callable[[str], Any] | None = None) -> Any:
     """The scene at ``path`` (or ``load(path)``, which reads it); a file that cannot be read
     is a `UsageError` (exit 2)."""
     from ..scene.files import SceneError, load_scene
@@ -78,7 +78,7 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
     from ..scene.render import compare_backends, render_scene, write_png
 
     _check_png(args.output, "-o")
-    scene = _load_scene(args.scene)
+    scene = load_scene_arg(args.scene)
     if args.size:
         scene = scene.resized(args.size)
     w, h = scene.render.size
@@ -173,7 +173,7 @@ def _validate_sweep(args: argparse.Namespace, out: Console) -> int:
         points = folder_points(args.scene)
         what = f"{len(points)} scene{'s' if len(points) != 1 else ''} in {args.scene}"
     else:
-        points = _load_scene(args.scene, lambda path: grid_points(path, args.grid))
+        points = load_scene_arg(args.scene, lambda path: grid_points(path, args.grid))
         what = (f"a grid of {len(points)} point{'s' if len(points) != 1 else ''} over "
                 f"{args.scene} ({' x '.join(a.name for a in args.grid)})")
     start = time.perf_counter()
@@ -218,7 +218,7 @@ def cmd_validate_lighting(args: argparse.Namespace, out: Console) -> int:
                          "--grid")
     if args.error_image:
         _check_png(args.error_image, "--error-image")
-    scene = _load_scene(args.scene)
+    scene = load_scene_arg(args.scene)
     report = validate_lighting(scene, args.backend, args.numerics)
     if args.error_image:
         write_png(args.error_image, error_image(scene, report))

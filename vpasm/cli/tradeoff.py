@@ -13,15 +13,14 @@ from rich.table import Table
 
 from .._io import write_atomic
 from ..asm.errors import InputError
-from .common import EXIT_FAIL, EXIT_OK
-from .run import _program as read_program
+from .common import EXIT_FAIL, EXIT_OK, read_program
 from .run import parse_attributes, parse_constants
 
 
 def _workload(args: argparse.Namespace) -> Any:
     from ..scene.files import SCENES
     from ..verify import tradeoff as tr
-    from .scene import _load_scene as load_scene_arg
+    from .scene import load_scene_arg
 
     outputs = [o.strip() for part in args.outputs or [] for o in part.split(",") if o.strip()]
     target = args.target

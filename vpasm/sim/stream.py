@@ -101,9 +101,9 @@ class NpyFile:
                 pass
 
 
-def _per_vertex(attributes: Mapping[Any, Any]) -> tuple[dict[Any, Any], dict[Any, Any], int]:
+def _per_vertex(attributes: Mapping[Any, Any]) -> tuple[dict[Any, Any], dict[Any, Any]]:
     """Split ``attributes`` into per-vertex sources (NpyFile or (n, k) arrays) and current
-    values; the common vertex count."""
+    values."""
     sources: dict[Any, Any] = {}
     fixed: dict[Any, Any] = {}
     for key, value in attributes.items():
@@ -121,11 +121,25 @@ def _per_vertex(attributes: Mapping[Any, Any]) -> tuple[dict[Any, Any], dict[Any
             sources[key] = a
         else:
             fixed[key] = value
-    counts = {(v.shape[0]) for v in sources.values()}
+    return sources, fixed
+
+
+def _check(program: Any, sources: Mapping[Any, Any], fixed: Mapping[Any, Any],
+           constants: Any, outputs: Any, numerics: str, n: int | None,
+           options: Mapping[str, object]) -> tuple[Any, int]:
+    """Everything but the per-vertex data, checked before anything runs (the data itself is
+    checked chunk by chunk): the `RunInputs` of a one-vertex probe, and the vertex count."""
+    counts = {v.shape[0] for v in sources.values()}
     if len(counts) > 1:
         raise InputError("per-vertex attributes disagree on the vertex count: " + ", ".join(
             f"v[{k}] has {v.shape[0]}" for k, v in sources.items()))
-    return sources, fixed, counts.pop() if counts else 0
+    rows = counts.pop() if counts else (0 if n is None else n)
+    if sources and n is not None and n != rows:
+        raise InputError(f"n={n}, but the per-vertex attributes have {rows} vertices")
+    probe = {k: v[:1] if isinstance(v, np.ndarray) else np.zeros((1, v.shape[1]), v.dtype)
+             for k, v in sources.items()}
+    return prepare(program, {**probe, **fixed}, constants, outputs, numerics, 1,
+                   dict(options)), rows
 
 
 def _chunk_task(program: Any, sources: Mapping[Any, Any], fixed: Mapping[Any, Any],
@@ -159,15 +173,8 @@ def run_to(folder: str | Path, program: ProgramLike,
     the input files and writing its rows of the outputs (so the files must be on a file
     system the workers share). Returns {name: path}."""
     prog = as_program(program)
-    sources, fixed, rows = _per_vertex(attributes or {})
-    total = rows if sources else (0 if n is None else n)
-    if sources and n is not None and n != rows:
-        raise InputError(f"n={n}, but the per-vertex attributes have {rows} vertices")
-    # Everything but the per-vertex data, checked before anything is written.
-    probe = {k: (np.zeros((1, v.shape[1]), v.dtype) if isinstance(v, NpyFile) else v[:1])
-             for k, v in sources.items()}
-    head = prepare(prog, {**probe, **fixed}, constants, outputs, numerics, 1,
-                   dict(options))
+    sources, fixed = _per_vertex(attributes or {})
+    head, total = _check(prog, sources, fixed, constants, outputs, numerics, n, options)
     names = [OUTPUT_NAMES[o] for o in head.outputs]
     dtype = nm.get(head.numerics).dtype
     target = Path(folder)
@@ -324,15 +331,7 @@ def dask_run(program: ProgramLike, attributes: Mapping[int | str, Any], constant
         if v.ndim != 2 or not 1 <= v.shape[1] <= 4:
             raise InputError(f"v[{k}]: a Dask array of shape {v.shape}; give (n, k) with "
                              "1 <= k <= 4")
-    counts = {v.shape[0] for v in lazy.values()}
-    if len(counts) > 1:
-        raise InputError("per-vertex attributes disagree on the vertex count: " + ", ".join(
-            f"v[{k}] has {v.shape[0]}" for k, v in lazy.items()))
-    rows = counts.pop()
-    if n is not None and n != rows:
-        raise InputError(f"n={n}, but the per-vertex attributes have {rows} vertices")
-    probe = {k: np.zeros((1, v.shape[1]), v.dtype) for k, v in lazy.items()}
-    head = prepare(prog, {**probe, **fixed}, constants, outputs, numerics, 1, dict(options))
+    head, _ = _check(prog, lazy, fixed, constants, outputs, numerics, n, options)
     names = tuple(OUTPUT_NAMES[o] for o in head.outputs)
     dtype = nm.get(head.numerics).dtype
     options = {"jit": "always", "threads": 1, **options}  # workers bring their own threads

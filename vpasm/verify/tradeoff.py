@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from ..asm.analysis import live_masks
+from ..asm.analysis import live_masks, usage
 from ..asm.errors import InputError
 from ..asm.ir import Program, RegFile
 from ..asm.isa import OUTPUT_INDEX, OUTPUT_NAMES
@@ -210,9 +210,7 @@ def program_workload(program: Program, name: str, attributes: Mapping[int | str,
             consts = prepare(program, {k: v[:1] for k, v in attrs.items()}, constants, outputs,
                              "exact", 1).constants
         batch = (attrs, consts, n)
-    wanted = _names(outputs) if outputs else tuple(
-        OUTPUT_NAMES[o] for o in sorted({i.dst.index for i in program.instructions
-                                         if i.dst.file is RegFile.OUTPUT}))
+    wanted = _names(outputs) if outputs else tuple(usage(program).outputs)
     return Workload(program, name, (batch,), wanted)
 
 
@@ -404,8 +402,7 @@ def measure(w: Workload, vertices: int = 1 << 18, runs: int = 5, threads: int | 
             return None
 
     # Outputs missing from the program are one clear error before anything is measured.
-    written = {OUTPUT_NAMES[i.dst.index] for i in w.program.instructions
-               if i.dst.file is RegFile.OUTPUT}
+    written = usage(w.program).outputs  # name -> components, in register order
     missing = [o for o in w.outputs if o not in written]
     if missing:
         raise InputError(f"{w.name}: the program never writes "
@@ -471,12 +468,10 @@ def _requirement(w: Workload, attrs: Mapping[int | str, Any], consts: np.ndarray
                  runs: int) -> Requirement:
     program = w.program
     wanted = [OUTPUT_INDEX[o] for o in w.outputs]
-    written = sorted({i.dst.index for i in program.instructions
-                      if i.dst.file is RegFile.OUTPUT})
     live = live_masks(program, wanted)
     total = sum(len(i.dst.mask) for i in program.instructions)
     c = Combination("simd", "compiled", "spec", 1)
-    all_names = tuple(OUTPUT_NAMES[o] for o in written)
+    all_names = tuple(usage(program).outputs)
 
     def steps(outputs: Sequence[str]) -> int:
         inputs = prepare(program, attrs, consts, list(outputs), "spec", n)

@@ -29,7 +29,7 @@ def _require_gl(request: pytest.FixtureRequest) -> None:
     but under CI=true a missing context fails them (a skipped GL test in CI is a failure)."""
     if request.node.get_closest_marker("gl") is None:
         return
-    from vpasm.sim.backends.glsl import gl_available
+    from vpasm.sim.backends.gl import gl_available
 
     ok, why = gl_available()
     if not ok:

@@ -1,5 +1,6 @@
-"""Tests of the ``gl`` backend (vpasm/sim/backends/glsl.py): the opcode table, the GLSL it writes,
-and running it on Mesa llvmpipe through transform feedback, special values included.
+"""Tests of the ``gl`` backend (the translation, vpasm/sim/backends/glsl.py, and its GL runtime,
+gl.py): the opcode table, the GLSL it writes, and running it on Mesa llvmpipe through transform
+feedback, special values included.
 
 GL tests carry ``@pytest.mark.gl``: without an OpenGL context they skip with the reason, except
 under CI=true, where a missing context is a failure. The expected values come from the spec's
@@ -20,8 +21,7 @@ import vpasm
 from vpasm.asm.analysis import usage as usage_of
 from vpasm.asm.errors import InputError, VPError
 from vpasm.asm.isa import OPCODES, OUTPUT_INDEX, OpClass
-from vpasm.sim.backends import RunInputs
-from vpasm.sim.backends import glsl as gl
+from vpasm.sim.backends import RunInputs, gl, glsl
 
 PROGRAMS = Path(__file__).resolve().parent.parent / "programs"
 HPOS, COL0, FOGC = OUTPUT_INDEX["HPOS"], OUTPUT_INDEX["COL0"], OUTPUT_INDEX["FOGC"]
@@ -92,15 +92,15 @@ def load(name: str) -> vpasm.Program:
 # --------------------------------------------------------------------------------------------
 
 def test_emitter_table_covers_every_opcode() -> None:
-    assert set(gl.EMITTERS) == set(OPCODES)
+    assert set(glsl.EMITTERS) == set(OPCODES)
 
 
 def test_translation_refuses_an_uncovered_opcode(monkeypatch: pytest.MonkeyPatch) -> None:
-    table = dict(gl.EMITTERS)
+    table = dict(glsl.EMITTERS)
     del table["ABS"]
-    monkeypatch.setattr(gl, "EMITTERS", table)
+    monkeypatch.setattr(glsl, "EMITTERS", table)
     with pytest.raises(VPError, match="ABS"):
-        gl.translate(program("MOV o[TEX0], v[TEX0];"))
+        glsl.translate(program("MOV o[TEX0], v[TEX0];"))
 
 
 def _one_instruction(op: str) -> str:
@@ -118,7 +118,7 @@ def _one_instruction(op: str) -> str:
 
 @pytest.mark.parametrize("op", sorted(OPCODES))
 def test_every_opcode_translates(op: str) -> None:
-    src = gl.translate(program(_one_instruction(op))).source
+    src = glsl.translate(program(_one_instruction(op))).source
     assert "// vp:2" in src
 
 
@@ -134,7 +134,7 @@ def test_every_opcode_compiles_and_runs(op: str) -> None:
 
 def test_markers_name_the_vp_line_of_every_instruction() -> None:
     prog = load("lecture_lighting.vp")
-    g = gl.translate(prog)
+    g = glsl.translate(prog)
     lines = g.source.splitlines()
     assert lines[0] == "#version 330 core"
     marked = {i + 1: int(m.group(1)) for i, text in enumerate(lines)
@@ -150,22 +150,22 @@ def test_markers_name_the_vp_line_of_every_instruction() -> None:
 
 
 def test_declares_only_what_the_program_uses() -> None:
-    g = gl.translate(load("lecture_lighting.vp"))
+    g = glsl.translate(load("lecture_lighting.vp"))
     assert "uniform vec4 c[39];" in g.source  # c[38] is the highest parameter read
     assert g.attributes == (OPOS, NRML)
     assert "layout(location = 2) in vec4 v_2;" in g.source
     assert "v_8" not in g.source
     assert re.findall(r"vec4 (R\d+) = vec4\(vp_zero\);", g.source) == ["R0", "R1", "R2", "R3"]
     assert g.varyings == ("o_HPOS", "o_COL0")
-    rel = gl.translate(program("ARL A0.x, v[TEX0].x;\nMOV o[TEX0], c[A0.x+1];"))
+    rel = glsl.translate(program("ARL A0.x, v[TEX0].x;\nMOV o[TEX0], c[A0.x+1];"))
     assert "uniform vec4 c[96];" in rel.source and "int A0 = 0;" in rel.source
-    assert "uniform" not in gl.translate(program("MOV o[TEX0], v[TEX0];")).source
+    assert "uniform" not in glsl.translate(program("MOV o[TEX0], v[TEX0];")).source
 
 
 def test_dead_instructions_are_left_out() -> None:
     prog = program("MOV R5, v[TEX0];\nRCP R6.x, R5.y;\nMOV o[TEX0], v[TEX0];\n"
                    "MOV o[TEX1], R6;")
-    g = gl.translate(prog, (TEX0, HPOS))
+    g = glsl.translate(prog, (TEX0, HPOS))
     assert "vp_rcp" not in g.source and "R6" not in g.source
     assert set(g.line_map.values()) == {4, 6}
     assert g.varyings == ("o_TEX0", "o_HPOS")
@@ -174,18 +174,18 @@ def test_dead_instructions_are_left_out() -> None:
 def test_zero_times_anything_switch_changes_the_multiply() -> None:
     prog = program("MUL o[TEX0], v[TEX0], c[1];")
     masked = "& keep"
-    assert masked in gl.translate(prog, zero_times_anything=True).source
-    assert masked not in gl.translate(prog, zero_times_anything=False).source
+    assert masked in glsl.translate(prog, zero_times_anything=True).source
+    assert masked not in glsl.translate(prog, zero_times_anything=False).source
 
 
 def test_state_programs_are_refused() -> None:
     with pytest.raises(VPError, match="state program"):
-        gl.translate(load("state_normalize.vp"))
+        glsl.translate(load("state_normalize.vp"))
 
 
 def test_absolute_parameter_beyond_max_constants_is_refused() -> None:
     with pytest.raises(VPError, match="c\\[40\\]"):
-        gl.translate(program("MOV o[TEX0], c[40];"), max_constants=32)
+        glsl.translate(program("MOV o[TEX0], c[40];"), max_constants=32)
 
 
 ALL_PROGRAMS = sorted(p.name for p in PROGRAMS.glob("*.vp"))
@@ -196,9 +196,9 @@ def test_every_program_translates(name: str) -> None:
     prog = load(name)
     if prog.is_state_program:
         with pytest.raises(VPError):
-            gl.translate(prog)
+            glsl.translate(prog)
         return
-    g = gl.translate(prog)
+    g = glsl.translate(prog)
     assert g.varyings and g.line_map
 
 
@@ -710,7 +710,7 @@ def test_framebuffer_trap_is_guarded(monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.mark.gl
 def test_compile_errors_name_the_vp_line() -> None:
-    g = gl.translate(load("normalize.vp"))
+    g = glsl.translate(load("normalize.vp"))
     lines = g.source.splitlines()
     gl_line = next(k for k, v in g.line_map.items() if v == 9)  # RSQ R0.w, R0.w;
     lines[gl_line - 1] = "    R0.w = undeclared_thing;  // vp:9"
@@ -724,7 +724,7 @@ def test_constants_shrunk_by_the_linker_still_upload() -> None:
     # Without 'precise', Mesa folds c[50] + -c[50] to 0 and shortens c[51] to c[4]: the
     # upload must fit what the linker kept.
     prog = program("ADD R0, c[50], -c[50];\nMOV o[TEX0], c[3];\nADD o[TEX1], R0, c[1];")
-    g = gl.translate(prog, (TEX0, TEX1, HPOS), zero_times_anything=False, precise=False)
+    g = glsl.translate(prog, (TEX0, TEX1, HPOS), zero_times_anything=False, precise=False)
     assert g.constants == 51 and gl.compile_glsl(g)["c"].array_length < 51
     out = run(prog, {}, constants={1: [5, 6, 7, 8], 3: [1, 2, 3, 4], 50: [9, INF, 9, 9]},
               outputs=(TEX0, TEX1, HPOS), precise=False)
@@ -738,7 +738,7 @@ def test_precise_keeps_the_operations_as_written() -> None:
     # so Inf + -Inf is NaN as IEEE says, and a*b + a*c is not refactored into a*(b+c).
     prog = program("ADD R0, c[50], -c[50];\nADD o[TEX0], R0, c[1];\n"
                    "MOV R3, c[0];\nMUL R1, R3, c[1];\nMUL R2, R3, c[2];\nADD o[TEX1], R1, R2;")
-    if "precise " not in gl.translate(prog).source:
+    if "precise " not in glsl.translate(prog).source:
         pytest.fail("translate() must declare registers precise by default")
     consts = {0: [1e30] * 4, 1: [1e10] * 4, 2: [-1e10] * 4, 50: [9, INF, 9, 9]}
     out = run(prog, {}, constants=consts, outputs=(TEX0, TEX1))
@@ -814,3 +814,46 @@ def test_llvmpipe_nans_are_negative_and_outputs_canonicalised() -> None:
     out = one("ADD o[TEX0], R8, -R8.yxwz;", [[INF, INF, 1.0, 2.0]])
     np.testing.assert_array_equal(bits(out[0]), [0x7FC00000, 0x7FC00000, 0xBF800000,
                                                  0x3F800000])
+
+
+@pytest.mark.gl
+def test_gl_runs_from_any_thread() -> None:
+    """Issue 19: vpasm.run(backend="gl") from a thread other than the one that made the GL
+    context failed ("cannot create program"). Every GL call now makes the context current on
+    its own thread under the lock: runs from several threads, one after another and at once,
+    give the same bits as on this one, and the renderer draws from a thread too."""
+    import threading
+
+    from vpasm.scene.render import DrawItem, rasterize
+
+    prog = "!!VP1.0\nADD R0, v[0], v[0];\nMUL o[HPOS], R0, v[0];\nMOV o[COL0], R0;\nEND"
+    data = np.random.default_rng(5).uniform(-4, 4, (500, 4)).astype(F32)
+    here = vpasm.run(prog, {"OPOS": data}, backend="gl")
+    got: dict[int, object] = {}
+
+    def worker(k: int) -> None:
+        try:
+            if k == 3:
+                hpos = np.array([[-1, -1, 0, 1], [1, -1, 0, 1], [0, 1, 0, 1]], F32)
+                got[k] = rasterize([DrawItem(hpos, np.ones((3, 4), F32), np.arange(3)
+                                             .reshape(1, 3))], (8, 8))
+            else:
+                got[k] = vpasm.run(prog, {"OPOS": data}, backend="gl")
+        except Exception as e:  # the assertion below names it
+            got[k] = e
+
+    first = threading.Thread(target=worker, args=(0,))
+    first.start()
+    first.join()
+    crowd = [threading.Thread(target=worker, args=(k,)) for k in (1, 2, 3)]
+    for t in crowd:
+        t.start()
+    for t in crowd:
+        t.join()
+    for k in (0, 1, 2):
+        assert isinstance(got[k], dict), got[k]
+        for name, want in here.items():
+            assert np.array_equal(got[k][name].view(np.uint32), want.view(np.uint32))
+    image = got[3]
+    assert isinstance(image, np.ndarray) and image.shape == (8, 8, 3), image
+    assert image.max() == 255  # the white triangle was drawn

@@ -648,7 +648,7 @@ def test_arl_exp_floor_agree(x: float) -> None:
         t = c(policy, x)
         a = policy.arl(t)
         assert np.asarray(a).dtype == np.int32
-        fl = float(policy.floor(t))
+        fl = float(np.floor(t))  # the one floor ARL and EXP share
         assert int(a) == max(-256, min(256, fl))
         qx = float(policy.exp(t)[0])
         if -126 <= fl <= 127:
@@ -748,7 +748,7 @@ def test_scalar_array_strided_agree(policy: nm.Numerics) -> None:
     xs, ys, zs = aos[:, 0], aos[:, 1], aos[:, 2]
     ops: list[tuple[str, int]] = [
         ("add", 2), ("sub", 2), ("mul", 2), ("mad", 3), ("min", 2), ("max", 2), ("slt", 2),
-        ("sge", 2), ("abs", 1), ("neg", 1), ("rcp", 1), ("rcc", 1), ("rsq", 1), ("floor", 1),
+        ("sge", 2), ("abs", 1), ("neg", 1), ("rcp", 1), ("rcc", 1), ("rsq", 1),
         ("arl", 1), ("exp", 1), ("log", 1), ("lit", 3)]
     for name, n in ops:
         fn = getattr(policy, name)

@@ -130,9 +130,9 @@ def test_bad_requests_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture
 def test_gl_unavailable_is_said_once_and_the_rest_measured(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
         ) -> None:
-    from vpasm.sim.backends import glsl
+    from vpasm.sim.backends import gl
 
-    monkeypatch.setattr(glsl, "gl_available", lambda: (False, "no EGL display"))
+    monkeypatch.setattr(gl, "gl_available", lambda: (False, "no EGL display"))
     prog = tmp_path / "p.vp"
     prog.write_text(ONE_ADD)
     out_json = tmp_path / "t.json"

@@ -17,7 +17,6 @@ Public: `rasterize` (draw arrays you give), `render_scene`, `compare_backends`, 
 from __future__ import annotations
 
 import io
-import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -86,12 +85,13 @@ class DrawItem:
     back: np.ndarray | None = None
 
 
-def _gl() -> tuple[Any, threading.RLock]:
-    """The GL backend's headless context and its lock: one context per process, so that the
-    vertex stage on ``gl`` and the rasterizer never fight over which context is current."""
-    from ..sim.backends.glsl import shared_context
+def _gl() -> Any:
+    """The GL backend's headless context, current on this thread under its lock (a context
+    manager): one context per process, so that the vertex stage on ``gl`` and the rasterizer
+    never fight over which context is current."""
+    from ..sim.backends.gl import gl_context
 
-    return shared_context()
+    return gl_context()
 
 
 _PROGRAMS: dict[tuple[int, str], Any] = {}
@@ -144,8 +144,7 @@ def rasterize(items: Sequence[DrawItem], size: tuple[int, int], *,
         raise InputError(f"samples={samples!r}: multisampling takes 0 (none) or a power of "
                          "two (1, 2, 4, ...) samples per pixel")
     samples = int(samples)
-    ctx, lock = _gl()
-    with lock:
+    with _gl() as ctx:
         if samples > ctx.max_samples:
             raise InputError(f"{samples} samples per pixel asked for; this GL offers at most "
                              f"{ctx.max_samples}")

@@ -14,7 +14,7 @@ __all__ = ["run", "run_to"]
 
 
 def run(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
-        constants: Any = None, outputs: Any = None, numerics: str = "spec",
+        constants: Any = None, outputs: Any = None, numerics: str | None = None,
         backend: str = "simd", n: int | None = None, **options: object) -> dict[str, Any]:
     if isinstance(attributes, Mapping) and any(is_dask(v) for v in attributes.values()):
         return dask_run(program, attributes, constants, outputs, numerics, backend, n,

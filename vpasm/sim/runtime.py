@@ -25,6 +25,7 @@ from ..asm.errors import InputError
 from ..asm.ir import Program, RegFile
 from ..asm.isa import ATTRIB_NAMES, NUM_ATTRIBS, NUM_PARAMS, OUTPUT_INDEX, OUTPUT_NAMES
 from . import numerics as nm
+from . import policies
 from .backends import BACKEND_NAMES, RunInputs, check_options, get_executor
 
 ProgramLike = Program | str | bytes
@@ -51,10 +52,13 @@ def as_program(program: ProgramLike) -> Program:
 
 
 def policy_of(numerics: object) -> nm.Numerics:
-    """The numerics policy named ``numerics``; an `InputError` naming the choices."""
-    if not isinstance(numerics, str) or numerics not in nm.NAMES:
+    """The numerics policy named ``numerics`` (None: the default one); an `InputError` naming
+    the choices."""
+    if numerics is None:
+        numerics = policies.default()
+    if not isinstance(numerics, str) or numerics not in policies.names():
         raise InputError(f"unknown numerics policy {numerics!r}; choose one of "
-                         + ", ".join(nm.NAMES))
+                         + ", ".join(policies.names()))
     return nm.get(numerics)
 
 
@@ -216,7 +220,7 @@ def _param_index(key: object) -> int:
 
 def prepare(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
             constants: Any = None, outputs: Iterable[int | str] | int | str | None = None,
-            numerics: str = "spec", n: int | None = None,
+            numerics: str | None = None, n: int | None = None,
             options: dict[str, object] | None = None) -> RunInputs:
     """Check and normalise the inputs of a run (see `run`)."""
     prog = as_program(program)
@@ -310,7 +314,7 @@ def _size(n: float) -> str:
 
 def run(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
         constants: Any = None, outputs: Iterable[int | str] | int | str | None = None,
-        numerics: str = "spec", backend: str = "simd", n: int | None = None,
+        numerics: str | None = None, backend: str = "simd", n: int | None = None,
         **options: object) -> dict[str, np.ndarray]:
     """Run a vertex program over every vertex.
 
@@ -328,10 +332,11 @@ def run(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
     if not isinstance(backend, str) or backend not in BACKEND_NAMES:
         raise InputError(f"unknown backend {backend!r}; choose one of "
                          + ", ".join(BACKEND_NAMES))
-    if backend == "gl" and numerics == "exact":
-        # GLSL computes in float32: what came back would be float32 values labelled exact.
-        raise InputError("the gl backend computes in float32, so it cannot run numerics "
-                         "'exact' (float64); use spec or fast on gl, or exact on simd or "
+    if backend == "gl" and numerics in policies.names() and not policies.get(numerics).gl:
+        # GLSL computes in float32 with the spec's semantics: what came back would be float32
+        # values labelled as this policy's.
+        raise InputError(f"the gl backend cannot run numerics {numerics!r}; use one of "
+                         f"{', '.join(policies.gl_names())} on gl, or {numerics} on simd or "
                          "reference")
     out = options.pop("out", None)  # outputs without an array come back in new ones
     check_options(backend, options)
@@ -383,7 +388,7 @@ def output_buffers(out: Any, inputs: RunInputs) -> dict[int, np.ndarray]:
 
 
 def run_state_program(program: ProgramLike, constants: Any = None,
-                      v0: Sequence[float] = DEFAULT_ATTRIBUTE, numerics: str = "spec"
+                      v0: Sequence[float] = DEFAULT_ATTRIBUTE, numerics: str | None = None
                       ) -> np.ndarray:
     """§2.14.4 ExecuteProgramNV: run a vertex state program once, v[0] = ``v0``; returns the
     new (96, 4) program parameters (the input is not modified)."""
@@ -399,4 +404,4 @@ def run_state_program(program: ProgramLike, constants: Any = None,
         raise InputError("v0 is one vector of 1 to 4 values")
     with np.errstate(over="ignore"):  # out-of-range values were refused: none overflows here
         table = policy.condition(constants_array(constants))
-    return execute_state_program(prog, table, v, numerics)
+    return execute_state_program(prog, table, v, policy.name)

@@ -160,7 +160,7 @@ def _chunk_task(program: Any, sources: Mapping[Any, Any], fixed: Mapping[Any, An
 
 def run_to(folder: str | Path, program: ProgramLike,
            attributes: Mapping[int | str, Any] | None = None, constants: Any = None,
-           outputs: Any = None, numerics: str = "spec", backend: str = "simd",
+           outputs: Any = None, numerics: str | None = None, backend: str = "simd",
            n: int | None = None, *, chunk: int | None = None, overwrite: bool = False,
            progress: Callable[[int, int], None] | None = None, client: Any = None,
            **options: object) -> dict[str, Path]:

@@ -62,10 +62,10 @@ def _snapshot(m: Machine, file: RegFile, index: int) -> Vector | int:
 
 
 def trace(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
-          constants: Any = None, numerics: str = "spec") -> list[TraceStep]:
+          constants: Any = None, numerics: str | None = None) -> list[TraceStep]:
     """Run one vertex (each attribute a single vector) and record every instruction."""
     inputs = prepare(program, attributes, constants, None, numerics, n=1)
-    return _trace_inputs(inputs.program, inputs.attributes, inputs.constants, numerics)
+    return _trace_inputs(inputs.program, inputs.attributes, inputs.constants, inputs.numerics)
 
 
 def _same(a: Vector | int, b: Vector | int) -> bool:
@@ -130,7 +130,7 @@ class FiniteReport:
 
 def check_finite(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
                  constants: Any = None, outputs: Iterable[int | str] | None = None,
-                 numerics: str = "spec", backend: str = "simd", n: int | None = None,
+                 numerics: str | None = None, backend: str = "simd", n: int | None = None,
                  **options: object) -> FiniteReport:
     """Run, count non-finite output vertices per output, and explain the first one."""
     inputs = prepare(program, attributes, constants, outputs, numerics, n, options)
@@ -145,7 +145,7 @@ def check_finite(program: ProgramLike, attributes: Mapping[int | str, Any] | Non
         rows = {k: (v[first: first + 1] if v.shape[0] > 1 else v)
                 for k, v in inputs.attributes.items()}
         masks = live_masks(inputs.program, inputs.outputs)
-        for s in _trace_inputs(inputs.program, rows, inputs.constants, numerics):
+        for s in _trace_inputs(inputs.program, rows, inputs.constants, inputs.numerics):
             live = masks[s.index]
             if not live:
                 continue

@@ -377,7 +377,7 @@ def measure(w: Workload, vertices: int = 1 << 18, runs: int = 5, threads: int | 
     unavailable: dict[str, str] = {}
     gl_ok, gl_info = True, None
     try:
-        from ..sim.backends.glsl import gl_available
+        from ..sim.backends.gl import gl_available
 
         ok, why = gl_available()
         if ok:

@@ -158,7 +158,7 @@ def check_options(backend: str, options: dict[str, object]) -> None:
 _BACKENDS = {
     "reference": "vpasm.sim.backends.reference",
     "simd": "vpasm.sim.backends.simd",
-    "gl": "vpasm.sim.backends.glsl",
+    "gl": "vpasm.sim.backends.gl",
 }
 
 BACKEND_NAMES = tuple(_BACKENDS)

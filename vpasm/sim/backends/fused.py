@@ -9,30 +9,27 @@ no GIL (numba, ``nogil=True``). A whole-plan kernel needs no chunk buffers: noth
 the inputs and the outputs.
 
 The plan is the one the NumPy tier runs: the same liveness, CSE and constant folding, the same
-operations in the same order. Each step becomes a call of its scalar twin in `scalar`
-(``spec_add``, ``exact_lit``, ...), which does for one vertex what `vpasm.sim.numerics` does for an
-array, in the CPU's default mode, with no contraction into fused multiply-adds and no
-reassociation (numba leaves fast-math off), and with vpasm's own exp2/log2 (`vpasm.sim.fmath`);
-so the tiers agree to the bit under every policy, and tests hold them (and `reference`) to it.
+operations in the same order. Each step becomes a call of the policy's own scalar function for
+it (the ``OPS`` table of its module, `vpasm.sim.policies`) -- the very function the NumPy tier
+and the reference executor run over arrays -- in the CPU's default mode, with no contraction
+into fused multiply-adds and no reassociation (numba leaves fast-math off), and with vpasm's
+own exp2/log2 (`vpasm.sim.fmath`); so the tiers agree to the bit under every policy, and tests
+hold them (and `reference`) to it.
 ``spec``'s round-toward-zero is emulated exactly there (no rounding mode is switched), so a
 ``spec`` kernel gives the same bits on any CPU.
 
 The loop's source is plain Python in numba's nopython subset, generated from the plan with
 every constant read from a table argument, so one compiled kernel serves every run of the same
 program shape whatever the constants (frames of an animation, other lights). Kernels are kept
-in memory and, through numba's own cache, on disk (``$VPASM_CACHE_DIR``, else
-``$XDG_CACHE_HOME/vpasm`` or ``~/.cache/vpasm``; ``VPASM_CACHE_DIR=`` with no value turns the
-disk cache off).
+in memory and, through numba's own cache, on disk, under a name that carries the hash of every
+source they can inline (`vpasm.sim.jitcache`: a changed policy or an upgrade recompiles).
 """
 
 from __future__ import annotations
 
 import hashlib
 import importlib.util
-import os
-import sys
 import threading
-import types
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -41,18 +38,14 @@ from typing import Any
 
 import numpy as np
 
+from .. import jitcache, policies
 from .. import numerics as nm
+from ..policies import common
 from . import RunInputs, parallel, scalar
 from .plan import Buf, Const, Op, Plan, Step
 
 # Attribute dtypes the kernel reads (others keep the NumPy plan, which converts anything).
 _ATTRIBUTE_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
-# What a kernel's text depends on besides itself: the scalar twins and the float math it
-# calls. Their hash is part of every kernel's source, so a changed helper renames (and so
-# recompiles) every kernel instead of leaving numba's disk cache stale.
-_HELPERS = hashlib.sha256(b"".join(
-    (Path(__file__).resolve().parent.parent / rel).read_bytes()
-    for rel in ("backends/scalar.py", "fmath.py"))).hexdigest()[:16]
 
 
 class KernelWarning(RuntimeWarning):
@@ -94,10 +87,10 @@ class _Item:
 class _Source:
     """Builds a kernel's text: a prologue of table reads, then the loops over each block."""
 
-    def __init__(self, policy: nm.Numerics, hardware: bool = False) -> None:
-        self.policy = policy.name
+    def __init__(self, policy: policies.Policy, hardware: bool = False) -> None:
+        self.policy = policy
         self.dtype = policy.dtype
-        self.hardware = hardware  # spec's add/sub/mul on the CPU's round-toward-zero mode
+        self.hardware = hardware  # the policy's add/sub/mul on the CPU's round-toward-zero mode
         self.table: list[Any] = []
         self.index: dict[bytes, int] = {}
         self.items: list[_Item] = []
@@ -138,13 +131,15 @@ class _Source:
             return f"b{v.id}"
         raise AssertionError(f"unexpected plan operand {v!r}")
 
-    def fn(self, step: Step) -> str | None:
-        """The scalar twin of plan step ``step`` under this policy (`scalar`), if any: under
-        ``spec`` on the hardware mode, the hardware one where the step has one."""
-        names = [f"{self.policy}_{step.method}"]
-        if self.hardware:
-            names.insert(0, f"spec_hw_{step.method}")
-        return next((f"S.{n}" for n in names if hasattr(scalar, n)), None)
+    def fn(self, op: str) -> str:
+        """The kernel's name for the policy's scalar function ``op`` (its ``OPS`` table; on the
+        hardware mode its ``HARDWARE_OPS`` where the operation has one), bound by the
+        prologue `text` writes."""
+        if self.hardware and op in self.policy.arithmetic.HARDWARE_OPS:
+            return f"_hw_{op}"
+        if op not in self.policy.ops:
+            raise AssertionError(f"policy {self.policy.name} has no operation {op!r}")
+        return f"_{op}"
 
     def load(self, name: str, expr: str) -> None:
         """Local ``name`` = ``expr`` (an attribute element at vertex ``i``), read through a
@@ -206,7 +201,15 @@ class _Source:
 
         args = ["start", "stop", "k", *(f"g{j}" for j in range(len(self.columns))), *data_args]
         dtype = "np.float64" if self.dtype == np.float64 else "np.float32"
-        lines = [f"# helpers {_HELPERS}", f"def kernel({', '.join(args)}):",
+        mod = self.policy.arithmetic.__name__
+        lines = ['"""A vpasm kernel, generated from a plan (vpasm.sim.backends.fused)."""',
+                 f"# sources {jitcache.source_key()}", "import numpy as np", "",
+                 "from vpasm.sim.backends import scalar as S",
+                 "from vpasm.sim.policies import common", f"import {mod} as P", "",
+                 *(f"_{op} = P.OPS[{op!r}]" for op in self.policy.ops),
+                 *(f"_hw_{op} = P.HARDWARE_OPS[{op!r}]" for op in (
+                     self.policy.arithmetic.HARDWARE_OPS if self.hardware else ())),
+                 "", "", f"def kernel({', '.join(args)}):",
                  *(f"    k{j} = k[{j}]" for j in range(len(self.table))),
                  f"    s = np.empty({max(1, len(self.loads) + len(floats)) * BLOCK}, {dtype})"]
         if ints:
@@ -259,8 +262,6 @@ _RN_STEPS = frozenset({Step.RCP, Step.RSQ, Step.RCC, Step.EXP, Step.LOG, Step.LI
 # An attribute element as the scratch column holds it, conditioned in the block's first loop,
 # which runs in the default mode (under DAZ, LLVM's own rewriting of the denormal test into a
 # float compare would see a denormal as zero).
-_RAW = {"spec": "S.spec_condition(np.float32({}))", "fast": "np.float32({})",
-        "exact": "np.float64({})"}
 #: Vertices per block of a kernel: its scratch columns (one per attribute component read and
 #: per output component computed, a few KiB each) stay in L1.
 BLOCK = 256
@@ -276,9 +277,11 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
     attrs = tuple(sorted({attr for _, attr, _ in plan.loads}))
     # spec's adds and multiplies on MXCSR where scalar.hardware_mode() allows (x86-64, probed);
     # elsewhere the kernel emulates the rounding, with the same bits.
-    src = _Source(plan.numerics, hardware=plan.hardware and scalar.hardware_mode())
+    policy = plan.numerics.policy
+    src = _Source(policy, hardware=plan.hardware and scalar.hardware_mode())
+    raw = f"_condition(np.{src.dtype.name}({{}}))"
     for buf, attr, comp in plan.loads:
-        src.load(f"b{buf}", _RAW[src.policy].format(f"a{attrs.index(attr)}[i, {comp}]"))
+        src.load(f"b{buf}", raw.format(f"a{attrs.index(attr)}[i, {comp}]"))
     src.ints = {f"b{b}" for b in plan.int_bufs}
     for op in plan.ops:
         mode = None
@@ -288,7 +291,7 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
                   tuple(f"b{b}" for b in op.outs), mode)
         LOWERING[op.step](src, op)
     outputs = tuple(plan.results)
-    canonical = src.policy == "fast"  # backends.canonical_nans (spec, exact: already are)
+    canonical = policy.canonical_outputs  # backends.canonical_nans (others: already are)
     for j, o in enumerate(outputs):
         for c, v in enumerate(plan.results[o]):
             target = f"o{j}[i, {c}]"
@@ -304,12 +307,9 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
 
 
 def _call(src: _Source, op: Op) -> None:
-    """Plan step ``op`` as a call of its scalar twin (`scalar`)."""
-    fn = src.fn(op.step)
-    if fn is None:
-        raise AssertionError(f"no scalar twin of plan step {op.step} under {src.policy}")
+    """Plan step ``op`` as a call of the policy's scalar function for it."""
     out = ", ".join(f"b{b}" for b in op.outs)
-    src.line(f"{out} = {fn}({', '.join(src.val(a) for a in op.args)})")
+    src.line(f"{out} = {src.fn(op.step.method)}({', '.join(src.val(a) for a in op.args)})")
 
 
 def _gather(src: _Source, op: Op) -> None:
@@ -319,33 +319,33 @@ def _gather(src: _Source, op: Op) -> None:
              f"np.int32({int(offset)}))")
 
 
-_LIT_ROUND = {"fast": "{}", "spec": "S.spec_round({})", "exact": "S.canon({})"}
+_LIT_PARTS = ("lit_y", "lit_base", "lit_general", "lit_round")
 
 
 def _lit(src: _Source, op: Op) -> None:
-    """LIT where the power is a compile-time constant: the multiplies of an integer power
-    written out (numerics.int_power_steps), or, with a constant base too, folded. A per-vertex
-    power is one call of the policy's ``lit``."""
+    """LIT where the power is a compile-time constant and the policy's power is the
+    multiplied-out one (it states ``lit_y``, ``lit_base``, ``lit_general`` and ``lit_round``):
+    the multiplies of an integer power written out (`int_power_steps`, the sequence of the
+    policy's own ``int_power``), or, with a constant base too, folded. Otherwise one call of
+    the policy's ``lit``."""
     x, y, w = op.args
-    if not isinstance(w, Const):
+    if not isinstance(w, Const) or not all(src.policy.has(p) for p in _LIT_PARTS):
         _call(src, op)
         return
-    p, zero, one = src.policy, src.zero, src.one
+    zero, one = src.zero, src.one
     ly, lz = (f"b{b}" for b in op.outs)
-    src.line(f"{ly} = S.{p}_lit_y({src.val(x)})")
+    src.line(f"{ly} = {src.fn('lit_y')}({src.val(x)})")
     if isinstance(y, Const):  # the power depends on the constants only: LIT at x = 1 has it
-        power = src.const(nm.get(p).lit(src.dtype.type(1.0), y.value, w.value)[1])
+        power = src.const(src.policy.array.lit(src.dtype.type(1.0), y.value, w.value)[1])
         src.line(f"{lz} = {power} if {ly} > {zero} else {zero}")
         return
-    _, _, wc = nm.lit_clamp(np.zeros(0, src.dtype), np.zeros(0, src.dtype),
-                             np.asarray(w.value, dtype=src.dtype).reshape(1))
-    k = float(wc[0])
+    k = float(common.lit_clamp(src.dtype.type(w.value)))
     base = f"{lz}_p0"
-    src.line(f"{base} = S.{p}_lit_base({src.val(y)})")
+    src.line(f"{base} = {src.fn('lit_base')}({src.val(y)})")
     if not nm.is_small_integer(k):
         # Computed for every vertex, then selected: a conditional call would keep LLVM from
         # vectorising the loop (its table reads cannot be predicated).
-        src.line(f"{lz}_g = S.{p}_lit_general({base}, {src.val(w)})")
+        src.line(f"{lz}_g = {src.fn('lit_general')}({base}, {src.val(w)})")
         src.line(f"{lz} = {lz}_g if {ly} > {zero} else {zero}")
         return
     steps, result = nm.int_power_steps(int(k))
@@ -356,8 +356,8 @@ def _lit(src: _Source, op: Op) -> None:
     if result < 0:
         power_text = one  # y^0 = 1 for every y, NaN included (§2.14.1.10.17)
     else:
-        r = f"S.recip({names[result]})" if k < 0 else names[result]
-        power_text = _LIT_ROUND[p].format(r)
+        r = f"common.recip({names[result]})" if k < 0 else names[result]
+        power_text = f"{src.fn('lit_round')}({r})"
     src.line(f"{lz} = {power_text} if {ly} > {zero} else {zero}")
 
 
@@ -378,55 +378,8 @@ _LOCK = threading.Lock()
 
 
 def cache_dir() -> Path | None:
-    """Where compiled kernels are kept between processes, or None (disk cache off)."""
-    env = os.environ.get("VPASM_CACHE_DIR")
-    if env is not None:
-        if not env:
-            return None
-        base = Path(env)
-    else:
-        xdg = os.environ.get("XDG_CACHE_HOME")
-        base = (Path(xdg) if xdg else Path.home() / ".cache") / "vpasm"
-    folder = base / "kernels"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return None
-    return folder if os.access(folder, os.W_OK) else None
-
-
-_PREAMBLE = '"""A vpasm kernel, generated from a compiled plan (vpasm.sim.backends.fused)."""\n' \
-            "import numpy as np\n\nfrom vpasm.sim.backends import scalar as S\n\n\n"
-
-
-def _module(lowered: Lowered) -> tuple[Callable[..., None], bool]:
-    """The kernel's Python function, and whether it lives in a file of the cache folder (which
-    lets numba keep its machine code beside it); without one, from the source in memory."""
-    text = _PREAMBLE + lowered.source
-    name = f"vpasm_kernel_{lowered.key}"
-    folder = cache_dir()
-    if folder is not None:
-        path = folder / f"{name}.py"
-        try:
-            if not path.exists() or path.read_text(encoding="utf-8") != text:
-                # Written once (the name is the source's hash) and atomically: numba's disk
-                # cache goes stale when its source file changes under it.
-                tmp = path.with_name(f".{name}.{os.getpid()}.{threading.get_ident()}.tmp")
-                tmp.write_text(text, encoding="utf-8")
-                os.replace(tmp, path)
-            # The code run is always our own text; the file is there for numba's cache,
-            # which finds a function's module in sys.modules (else it calls the module
-            # "<dynamic>" and cannot load what it saved) and its source file on disk.
-            module = types.ModuleType(name)
-            module.__file__ = str(path)
-            exec(compile(text, str(path), "exec"), module.__dict__)
-            sys.modules.setdefault(name, module)
-            return sys.modules[name].kernel, True
-        except OSError:
-            pass  # a cache folder we cannot use: compile in memory instead
-    namespace: dict[str, Any] = {}
-    exec(compile(text, f"<{name}>", "exec"), namespace)  # our own generated source (lower)
-    return namespace["kernel"], False
+    """Where compiled kernels are kept between processes (`vpasm.sim.jitcache`)."""
+    return jitcache.cache_dir()
 
 
 def forget() -> None:
@@ -443,12 +396,8 @@ def kernel(lowered: Lowered) -> Callable[..., None]:
         if fn is not None:
             _KERNELS.move_to_end(lowered.key)
             return fn
-        import numba  # imported here: it costs a fraction of a second, only when used
-
-        # error_model="numpy": 1/0 is Inf as in NumPy, not ZeroDivisionError. fastmath stays
-        # off: no FMA contraction, no reassociation, NaN and signed zeros kept.
-        py, in_file = _module(lowered)
-        fn = numba.njit(nogil=True, error_model="numpy", fastmath=False, cache=in_file)(py)
+        mod, in_file = jitcache.module(f"vpasm_kernel_{lowered.key}", lowered.source)
+        fn = jitcache.njit(mod.kernel, in_file)
         _KERNELS[lowered.key] = fn
         while len(_KERNELS) > 64:
             _KERNELS.popitem(last=False)

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from .. import numerics as nm
+from ..policies import OUTPUTS
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,10 @@ Value = Const | Buf
 
 class Step(Enum):
     """The kinds of plan step. Most are one operation of the numerics policy (`method`, the
-    `vpasm.sim.numerics.Numerics` method that computes it); two are the machine's own."""
+    `vpasm.sim.numerics.Numerics` method that computes it, and the name of the operation in a
+    policy's ``OPS`` table); GATHER is the machine's own. MAD and the dot products are steps of
+    their own only under a policy that states them as primitives (the NV2A adds a dot
+    product's terms in one step); elsewhere they are composed of MUL and ADD steps."""
 
     NEG = "neg"
     ADD = "add"
@@ -59,8 +63,11 @@ class Step(Enum):
     LOG = "log"
     LIT = "lit"
     ARL = "arl"
+    MAD = "mad"
+    DP3 = "dp3"
+    DP4 = "dp4"
+    DPH = "dph"
     GATHER = "gather"  # c[A0.x + offset]: backends.gather (§2.14.1.9)
-    CANON = "canon"  # NaNs made +NaN after a step run on the CPU's own rounding mode
 
     @property
     def method(self) -> str:
@@ -69,12 +76,12 @@ class Step(Enum):
     @property
     def outputs(self) -> int:
         """How many values the step produces (EXP and LOG three, LIT destination.y and .z)."""
-        return {Step.EXP: 3, Step.LOG: 3, Step.LIT: 2}.get(self, 1)
+        return OUTPUTS.get(self.value, 1)
 
     @property
     def rounds(self) -> bool:
-        """An add or multiply: spec may run it on the CPU's round-toward-zero mode (fpenv), and
-        a NumPy plan step of it writes into its output buffer (``out=``)."""
+        """An add or multiply: spec's kernels may run it on the CPU's round-toward-zero mode
+        (`vpasm.sim.backends.scalar.hardware_mode`)."""
         return self in (Step.ADD, Step.SUB, Step.MUL)
 
 
@@ -86,7 +93,6 @@ class Op:
     fn: Callable[..., Any]
     args: tuple[Value | Any, ...]
     outs: tuple[int, ...]
-    rz: bool = False  # runs in the CPU's round-toward-zero mode (hardware spec path)
 
 
 @dataclass
@@ -100,8 +106,8 @@ class Plan:
     slots: dict[int, int] = field(default_factory=dict)  # buffer id -> storage slot
     nslots: int = 0
     int_bufs: set[int] = field(default_factory=set)  # buffers holding A0 (int32)
-    condition_loads: bool = False  # spec: flush denormal inputs as they are loaded
-    hardware: bool = False  # spec's add/mul on the CPU's round-toward-zero mode (fpenv)
+    condition_loads: bool = False  # the policy conditions what is loaded (spec: flush)
+    hardware: bool = False  # kernels may run add/mul on the CPU's round-toward-zero mode
     # The fused tier's form of the plan: a fused.Lowered, False when there is none (or a
     # kernel failed), None before lowering (see _tier).
     fused: Any = None

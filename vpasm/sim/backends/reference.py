@@ -16,6 +16,7 @@ import numpy as np
 from ...asm.ir import Program
 from ...asm.semantics import Executed, Machine
 from .. import numerics as nm
+from .. import policies
 from . import RunInputs, canonical_nans, full_attribute, gather
 
 
@@ -66,13 +67,14 @@ def execute(inputs: RunInputs, trace: Callable[[Executed], None] | None = None
     with nm.quiet():
         m.run(trace)
     results = {o: output_array(m.outputs[o], inputs.n, policy.dtype) for o in inputs.outputs}
-    return canonical_nans(results) if policy.name == "fast" else results
+    return canonical_nans(results) if policy.policy.canonical_outputs else results
 
 
 def execute_state_program(program: Program, constants: np.ndarray, v0: np.ndarray,
-                          numerics: str = "spec") -> np.ndarray:
-    """§2.14.4: run a vertex state program once with v[0] = ``v0``; the new 96 constants."""
-    policy = nm.get(numerics)
+                          numerics: str | None = None) -> np.ndarray:
+    """§2.14.4: run a vertex state program once with v[0] = ``v0``; the new 96 constants (under
+    ``numerics``, by default the default policy)."""
+    policy = nm.get(numerics or policies.default())
     m = machine(program, 1, {0: np.asarray(v0, dtype=np.float64).reshape(1, -1)}, constants,
                 policy)
     with nm.quiet():

@@ -26,7 +26,7 @@ import os
 import threading
 import warnings
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import partial
 from typing import Any
 
@@ -36,8 +36,9 @@ from ...asm.analysis import DEPENDENCIES
 from ...asm.errors import InputError
 from ...asm.ir import Program
 from ...asm.semantics import Arithmetic, Machine
-from .. import fpenv
 from .. import numerics as nm
+from .. import policies
+from ..policies.arrays import dot_op, dot_operands
 from . import RunInputs, canonical_nans, default_component, gather, parallel
 from .plan import Buf, Const, Op, Plan, Step, Value
 
@@ -55,19 +56,17 @@ class Compiler(Arithmetic):
 
     def __init__(self, program: Program, inputs: RunInputs) -> None:
         self.program = program
-        self.n = nm.get(inputs.numerics)
+        self.policy = policies.get(inputs.numerics)
+        self.n = self.policy.array
         self.dt = self.n.dtype
         self.constants = inputs.constants
         self.attributes = inputs.attributes
-        self.plan = Plan(self.n, condition_loads=self.n.name == "spec")
-        # spec's rounded add/multiply: on the CPU's own round-toward-zero mode where it is
-        # available and asked for, else the policy's software emulation (same bits).
-        hw = (self.n.name == "spec" and inputs.options.get("hardware_rounding", True)
-              and fpenv.available())
-        self.plan.hardware = bool(hw)
-        self.arith: Any = HARDWARE_SPEC if hw else self.n
-        self.zero_rule = self.n.name in ("spec", "exact")  # §2.14.1.11: 0 * x = +0
-        self.raw: set[int] = set()  # hardware results whose NaNs are not yet canonical
+        self.plan = Plan(self.n, condition_loads=self.policy.conditioning == "ftz")
+        # A kernel may run the policy's add/multiply on the CPU's own rounding mode where the
+        # policy has one, it is asked for, and the CPU passes the probe (fused).
+        self.plan.hardware = bool(self.policy.hardware_mode
+                                  and inputs.options.get("hardware_rounding", True))
+        self.zero_rule = self.policy.zero_rule  # §2.14.1.11: 0 * x = +0
         self.next_id = 0
         self.memo: dict[tuple[Any, ...], tuple[Value, ...]] = {}
         self.columns: dict[int, np.ndarray] = {}  # c[] component columns for relative reads
@@ -80,18 +79,9 @@ class Compiler(Arithmetic):
         self.next_id += 1
         return Buf(self.next_id)
 
-    def canonical(self, v: Any) -> Any:
-        """``v`` with canonical NaNs: a `canon` step after a hardware result (see
-        _HardwareSpec)."""
-        if isinstance(v, Buf) and v.id in self.raw:
-            return self.emit(Step.CANON, HARDWARE_SPEC.canon, (v,))[0]
-        return v
-
     def emit(self, step: Step, fn: Callable[..., Any], args: tuple[Any, ...]
              ) -> tuple[Value, ...]:
         """A step, folded when every operand is a constant and shared when already computed."""
-        if step in (Step.NEG, Step.SLT, Step.SGE) and self.raw:
-            args = tuple(self.canonical(a) for a in args)
         key = (step, *(a.key if isinstance(a, Const | Buf) else
                        ("x", id(a) if isinstance(a, np.ndarray) else repr(a)) for a in args))
         if key in self.memo:
@@ -102,30 +92,38 @@ class Compiler(Arithmetic):
             self.memo[key] = result0
             return result0
         if all(not isinstance(a, Buf) for a in args):
-            if getattr(fn, "__self__", None) is HARDWARE_SPEC:
-                fn = getattr(self.n, fn.__name__)  # fold with the software twin: same bits
             raw = fn(*(a.value if isinstance(a, Const) else a for a in args))
             vals = tuple(raw) if step.outputs > 1 else (raw,)
             result: tuple[Value, ...] = tuple(Const(np.asarray(v)[()]) for v in vals)
         else:
             bufs = tuple(self.new_buf() for _ in range(step.outputs))
-            rz = getattr(fn, "__self__", None) is HARDWARE_SPEC and step is not Step.CANON
-            if rz:
-                self.raw.update(b.id for b in bufs)
             if step is Step.ARL:
                 self.plan.int_bufs.update(b.id for b in bufs)
-            self.plan.ops.append(Op(step, fn, args, tuple(b.id for b in bufs), rz))
+            self.plan.ops.append(Op(step, fn, args, tuple(b.id for b in bufs)))
             result = bufs
         self.memo[key] = result
         return result
 
     def _op(self, step: Step, *args: Any) -> Any:
-        """The policy's ``step`` (under spec on the hardware mode, its add/sub/mul) as a step."""
-        fn = getattr(self.arith if step.rounds else self.n, step.method)
+        """The policy's ``step`` as a plan step."""
+        fn = getattr(self.n, step.method)
         out = self.emit(step, fn, args)
         return out if step.outputs > 1 else out[0]
 
-    # -- the arithmetic (`vpasm.asm.semantics.Arithmetic`): mad and dot compose these ----------
+    # -- the arithmetic (`vpasm.asm.semantics.Arithmetic`) ------------------------------------
+    def mad(self, a: Value, b: Value, c: Value) -> Value:
+        """The policy's own MAD step where it states one, else MUL then ADD."""
+        if self.policy.has("mad"):
+            return self._op(Step.MAD, a, b, c)
+        return super().mad(a, b, c)
+
+    def dot(self, terms: Sequence[Any]) -> Value:
+        """The policy's own dot-product step where it states one, else MULs and ADDs."""
+        op = dot_op(terms)
+        if op is not None and self.policy.has(op):
+            return self._op(Step(op), *dot_operands(terms))
+        return super().dot(terms)
+
     def neg(self, x: Value) -> Value:
         return self._op(Step.NEG, x)
 
@@ -204,7 +202,7 @@ class Compiler(Arithmetic):
         machine = Machine(self.program, self, self).run()
         plan = self.plan
         for o in outputs:
-            plan.results[o] = [self.canonical(v) for v in machine.outputs[o]]
+            plan.results[o] = list(machine.outputs[o])
         prune(plan, self.const(0.0))
         return plan
 
@@ -241,57 +239,6 @@ def _operand_dependencies(step: Step, nargs: int) -> tuple[frozenset[int], ...] 
         return None
     out = fn(*(frozenset({k}) for k in range(nargs)))
     return tuple(out) if step.outputs > 1 else (out,)
-
-
-class _HardwareSpec:
-    """spec's add, sub and mul for use while the CPU rounds toward zero and flushes denormals
-    (fpenv.Switch.spec): NumPy's own float32 loops then round as §2.14.1.11 asks, and what
-    remains is 0 * x = +0.
-
-    Their NaN results are the CPU's (a propagated payload, or -NaN for Inf - Inf), not yet the
-    spec's +NaN. Only three things can tell NaNs apart: SLT/SGE's ordering, negation (which
-    flips the sign that SLT/SGE would then see) and the bits of an output. Every other
-    operation maps any NaN operand to +NaN or to a non-NaN regardless of its sign. So the
-    compiler inserts `canon` just before those three consumers of a hardware result, which
-    gives the same bits as canonicalising after every step."""
-
-    def __init__(self) -> None:
-        self._scratch = threading.local()
-
-    def _mask(self, n: int) -> np.ndarray:
-        buf = getattr(self._scratch, "mask", None)
-        if buf is None or len(buf) < n:
-            buf = self._scratch.mask = np.empty(n, dtype=bool)
-        return buf[:n]
-
-    def add(self, a: Any, b: Any, out: np.ndarray) -> np.ndarray:
-        return np.add(a, b, out=out)
-
-    def sub(self, a: Any, b: Any, out: np.ndarray) -> np.ndarray:
-        return np.subtract(a, b, out=out)  # a - b is a + (-b), zero signs included
-
-    def mul(self, a: Any, b: Any, out: np.ndarray) -> np.ndarray:
-        np.multiply(a, b, out=out)
-        # §2.14.1.11: (+-)0 * x = +0 for every x, Inf and NaN included. (A zero constant
-        # factor never gets here: the compiler folds it.) Zero factors are the exception in
-        # real data, so the masked copy (slow per element) runs only when there is one.
-        arrays = [x for x in (a, b) if np.ndim(x)]
-        mask = self._mask(len(out))
-        np.equal(arrays[0], 0, out=mask)
-        if len(arrays) == 2:
-            np.logical_or(mask, np.equal(arrays[1], 0), out=mask)
-        if mask.any():
-            np.copyto(out, np.float32(0.0), where=mask)
-        return out
-
-    @staticmethod
-    def canon(x: np.ndarray) -> np.ndarray:
-        """``x`` with every NaN the canonical +NaN (``x`` itself when it holds none)."""
-        nans = np.isnan(x)
-        return np.where(nans, nm.CANONICAL_NAN, x) if nans.any() else x
-
-
-HARDWARE_SPEC = _HardwareSpec()
 
 
 def allocate(plan: Plan) -> None:
@@ -332,12 +279,11 @@ def allocate(plan: Plan) -> None:
 
 class _Linked:
     """A plan bound to one thread's buffers for chunks of ``m`` vertices: every step becomes a
-    call with its operands already resolved (a functools.partial where NumPy writes into
-    ``out=``), so running a chunk costs one Python call per step and holds the GIL as little
-    as possible."""
+    call with its operands and output buffers already resolved (a functools.partial: the
+    policy's array operations write into ``out=``), so running a chunk costs one Python call
+    per step and holds the GIL as little as possible."""
 
-    def __init__(self, plan: Plan, m: int, store: list[np.ndarray],
-                 switch: fpenv.Switch | None) -> None:
+    def __init__(self, plan: Plan, m: int, store: list[np.ndarray]) -> None:
         bufs = [b[:m] for b in store]
         ints: dict[int, np.ndarray] = {b: np.empty(m, dtype=np.int32) for b in plan.int_bufs}
 
@@ -353,21 +299,13 @@ class _Linked:
 
         self.loads = [(bufs[plan.slots[b]], attr, comp) for b, attr, comp in plan.loads]
         self.steps: list[Callable[[], Any]] = []
-        mode = False
         for op in plan.ops:
-            if switch is not None and op.rz != mode:
-                self.steps.append(switch.spec if op.rz else switch.default)
-                mode = op.rz
             args = tuple(ref(a) for a in op.args)
             outs = tuple(dest(b) for b in op.outs)
-            if op.step.rounds:
-                self.steps.append(partial(op.fn, *args, out=outs[0]))
-            elif len(outs) == 1:
+            if op.step is Step.GATHER:
                 self.steps.append(partial(_into, outs[0], op.fn, args))
             else:
-                self.steps.append(partial(_into_many, outs, op.fn, args))
-        if switch is not None and mode:
-            self.steps.append(switch.default)
+                self.steps.append(partial(op.fn, *args, out=outs if len(outs) > 1 else outs[0]))
         self.stores = [(o, c, ref(v)) for o, vals in plan.results.items()
                        for c, v in enumerate(vals) if isinstance(v, Buf)]
 
@@ -376,24 +314,18 @@ class _Linked:
         for dst, attr, comp in self.loads:
             np.copyto(dst, inputs.attributes[attr][start:stop, comp], casting="same_kind")
             if plan.condition_loads:
-                dst[...] = plan.numerics.condition(dst)
+                plan.numerics.apply("condition", dst, out=dst)
         for step in self.steps:
             step()
         for o, c, src in self.stores:
             results[o][start:stop, c] = src
-        if plan.numerics.name == "fast":
+        if plan.numerics.policy.canonical_outputs:
             # While the chunk is still in cache: see backends.canonical_nans.
             canonical_nans({o: results[o][start:stop] for o in plan.results})
 
 
 def _into(dst: np.ndarray, fn: Callable[..., Any], args: tuple[Any, ...]) -> None:
     np.copyto(dst, fn(*args), casting="unsafe")
-
-
-def _into_many(dsts: tuple[np.ndarray, ...], fn: Callable[..., Any],
-               args: tuple[Any, ...]) -> None:
-    for d, v in zip(dsts, fn(*args), strict=True):
-        np.copyto(d, v, casting="unsafe")
 
 
 _PLANS: OrderedDict[tuple[Any, ...], Plan] = OrderedDict()
@@ -489,8 +421,8 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
     """Run ``inputs.program`` over every vertex; see vpasm.sim.backends.RunInputs. Options:
     ``threads`` (default: every CPU this process may use, `default_threads`), ``chunk``
     (vertices per chunk of the NumPy plan; default by thread count, DEFAULT_CHUNK),
-    ``hardware_rounding`` (the NumPy plan's spec adds and multiplies on the CPU's
-    round-toward-zero mode where available; default on), ``jit`` (the fused tier,
+    ``hardware_rounding`` (the compiled tier's spec adds and multiplies on the CPU's
+    round-toward-zero mode where the probe allows; default on), ``jit`` (the fused tier,
     `vpasm.sim.backends.fused`: ``"auto"``, the default, once the program is hot
     (HOT_VERTICES); ``"always"`` or True; ``"never"`` or False) and ``out`` ({output index:
     (n, 4) array of the policy dtype} to write into instead of new arrays). Every tier gives
@@ -532,7 +464,7 @@ def _run_chunks(plan: Plan, inputs: RunInputs, threads: int,
             if isinstance(v, Const):
                 results[o][:, c] = v.value
     if n == 0 or (not plan.ops and not plan.loads):
-        return canonical_nans(results) if policy.name == "fast" else results
+        return canonical_nans(results) if policy.policy.canonical_outputs else results
     default = DEFAULT_CHUNK[1 if threads <= 1 else 2]
     chunk = int(inputs.options.get("chunk", default))  # type: ignore[call-overload]
     chunk = max(1, min(chunk, n))
@@ -541,18 +473,13 @@ def _run_chunks(plan: Plan, inputs: RunInputs, threads: int,
 
     def worker(first: int) -> None:
         store = [np.empty(chunk, dtype=policy.dtype) for _ in range(plan.nslots)]
-        switch = fpenv.Switch() if plan.hardware else None
         linked: dict[int, _Linked] = {}
-        try:
-            with nm.quiet():
-                for s in starts[first::threads]:
-                    m = min(chunk, n - s)
-                    if m not in linked:
-                        linked[m] = _Linked(plan, m, store, switch)
-                    linked[m].run(plan, inputs, s, s + m, results)
-        finally:
-            if switch is not None:
-                switch.close()
+        with nm.quiet():
+            for s in starts[first::threads]:
+                m = min(chunk, n - s)
+                if m not in linked:
+                    linked[m] = _Linked(plan, m, store)
+                linked[m].run(plan, inputs, s, s + m, results)
 
     if threads == 1:
         worker(0)

@@ -1,0 +1,216 @@
+"""A policy on arrays: its scalar arithmetic (the module's ``OPS``) run over every element.
+
+The reference executor and the SIMD executor's NumPy plan compute with whole arrays (one value
+per vertex) or 0-d values (a constant register component). `Numerics` gives them every
+operation of a policy in that form, derived from the policy's one statement: for each
+operation a loop over the elements that calls the policy's scalar function, generated as
+Python source and compiled by numba (kept on disk, `vpasm.sim.jitcache`). So every tier runs
+the same code for each value, and none restates the arithmetic.
+
+Calling convention: every operation is elementwise and broadcasts. Results have the policy's
+``dtype`` (ARL: int32); when every operand is 0-d the result is 0-d (a NumPy scalar). Every
+operation takes ``out=`` (a contiguous array, or a tuple of them for EXP, LOG and LIT) to write
+into; ``out`` may be one of the operands. Operands are first conditioned as the policy
+conditions outside values (spec flushes denormals), so an operation is right on any input.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ...asm.semantics import Arithmetic
+from .. import jitcache
+from . import ARITY, OUTPUTS, Policy
+
+
+def quiet() -> np.errstate:
+    """NumPy's floating point warnings silenced (overflow, 0/0, ...): the machine raises no
+    exceptions (§2.14.1.11), and neither should a simulated program."""
+    return np.errstate(all="ignore")
+
+
+def _loop_source(policy: Policy, ops: Sequence[str]) -> str:
+    """One module of loops, one per operation: ``o0[i], ... = OP(C(a0[i]), ...)``."""
+    fn_module = policy.arithmetic.__name__
+    lines = [f'"""vpasm array loops of the {policy.name} policy (vpasm.sim.policies.arrays)."""',
+             f"# sources {jitcache.source_key()}", f"import {fn_module} as P", "",
+             "_C = P.OPS['condition']"]
+    for op in ops:
+        lines.append(f"_{op} = P.OPS[{op!r}]")
+    for op in ops:
+        k, m = ARITY[op], OUTPUTS.get(op, 1)
+        args = [f"a{j}" for j in range(k)]
+        outs = [f"o{j}" for j in range(m)]
+        reads = ", ".join(f"_C(a{j}[i])" if op != "condition" else f"a{j}[i]" for j in range(k))
+        lines += ["", "", f"def {op}({', '.join(args + outs)}):",
+                  "    for i in range(o0.shape[0]):",
+                  f"        {', '.join(f'{o}[i]' for o in outs)} = _{op}({reads})"]
+    return "\n".join([*lines, ""])
+
+
+class Numerics(Arithmetic):
+    """A policy's arithmetic on arrays (see the module docstring). ``mad`` and ``dot`` are the
+    policy's own where it states them, else composed from ``mul`` and ``add`` by `Arithmetic`."""
+
+    def __init__(self, policy: Policy) -> None:
+        self.policy = policy
+        self.name = policy.name
+        self.dtype: np.dtype[Any] = policy.dtype
+        self.description = policy.description
+        self._module: Any = None
+        self._cached = False
+        self._loops: dict[str, Any] = {}
+        self._lock = threading.Lock()
+
+    def __repr__(self) -> str:
+        return f"<Numerics {self.name}>"
+
+    # -- the loops ----------------------------------------------------------------------------
+    def _loop(self, op: str) -> Any:
+        fn = self._loops.get(op)
+        if fn is None:
+            with self._lock:
+                if self._module is None:
+                    ops = tuple(o for o in ARITY if self.policy.has(o) and o[:4] != "lit_")
+                    text = _loop_source(self.policy, ops)
+                    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+                    self._module, self._cached = jitcache.module(
+                        f"vpasm_arrays_{self.name}_{digest}", text)
+                fn = self._loops.get(op)
+                if fn is None:
+                    # One signature of strided 1-D arrays: contiguous and broadcast (stride 0)
+                    # operands alike run the one compiled loop.
+                    from numba import from_dtype, types
+
+                    t = from_dtype(self.dtype)
+                    arg = types.Array(t, 1, "A", readonly=True)
+                    res = types.Array(types.int32 if op == "arl" else t, 1, "A")
+                    sig = types.void(*[arg] * ARITY[op], *[res] * OUTPUTS.get(op, 1))
+                    fn = self._loops[op] = jitcache.njit(getattr(self._module, op),
+                                                         self._cached, sig)
+        return fn
+
+    def apply(self, op: str, *xs: Any, out: Any = None) -> Any:
+        """Operation ``op`` of the policy over the elements of ``xs`` (broadcast)."""
+        arrs = [np.asarray(x, dtype=self.dtype) for x in xs]
+        shape = np.broadcast_shapes(*(a.shape for a in arrs))
+        size = int(np.prod(shape)) if shape else 1
+        flat = [np.broadcast_to(a, shape).reshape(-1) if shape else a.reshape(1) for a in arrs]
+        nout = OUTPUTS.get(op, 1)
+        dtype = np.int32 if op == "arl" else self.dtype
+        given = (out,) if isinstance(out, np.ndarray) else (tuple(out) if out else ())
+        outs: list[np.ndarray] = []
+        for k in range(nout):
+            g = given[k] if given else None
+            if g is not None and g.dtype == dtype and g.flags.c_contiguous and g.size == size:
+                outs.append(g.reshape(-1))  # a view: the loop writes straight into it
+            else:
+                outs.append(np.empty(size, dtype))
+        self._loop(op)(*flat, *outs)
+        results = []
+        for k, o in enumerate(outs):
+            if given:
+                if not np.shares_memory(o, given[k]):
+                    given[k][...] = o.reshape(given[k].shape)
+                results.append(given[k])
+            else:
+                results.append(o.reshape(shape) if shape else o[0])
+        return results[0] if nout == 1 else tuple(results)
+
+    # -- entry ----------------------------------------------------------------------------------
+    def const(self, x: float) -> Any:
+        return self.dtype.type(x)
+
+    def condition(self, x: Any) -> Any:
+        """Bring an outside value (attribute, program parameter) into the machine."""
+        return self.apply("condition", x)
+
+    # -- the operations (each one loop of the policy's scalar function) --------------------------
+    def neg(self, x: Any, out: Any = None) -> Any:
+        return self.apply("neg", x, out=out)
+
+    def add(self, a: Any, b: Any, out: Any = None) -> Any:
+        return self.apply("add", a, b, out=out)
+
+    def sub(self, a: Any, b: Any, out: Any = None) -> Any:
+        return self.apply("sub", a, b, out=out)
+
+    def mul(self, a: Any, b: Any, out: Any = None) -> Any:
+        return self.apply("mul", a, b, out=out)
+
+    def mad(self, a: Any, b: Any, c: Any, out: Any = None) -> Any:
+        if self.policy.has("mad"):
+            return self.apply("mad", a, b, c, out=out)
+        r = super().mad(a, b, c)
+        if out is not None:
+            out[...] = r
+            return out
+        return r
+
+    def dot(self, terms: Sequence[Any]) -> Any:
+        op = dot_op(terms)
+        if op is not None and self.policy.has(op):
+            return self.apply(op, *dot_operands(terms))
+        return super().dot(terms)
+
+    def min(self, a: Any, b: Any, out: Any = None) -> Any:
+        return self.apply("min", a, b, out=out)
+
+    def max(self, a: Any, b: Any, out: Any = None) -> Any:
+        return self.apply("max", a, b, out=out)
+
+    def slt(self, a: Any, b: Any, out: Any = None) -> Any:
+        return self.apply("slt", a, b, out=out)
+
+    def sge(self, a: Any, b: Any, out: Any = None) -> Any:
+        return self.apply("sge", a, b, out=out)
+
+    def abs(self, x: Any, out: Any = None) -> Any:
+        return self.apply("abs", x, out=out)
+
+    def rcp(self, x: Any, out: Any = None) -> Any:
+        return self.apply("rcp", x, out=out)
+
+    def rsq(self, x: Any, out: Any = None) -> Any:
+        return self.apply("rsq", x, out=out)
+
+    def rcc(self, x: Any, out: Any = None) -> Any:
+        return self.apply("rcc", x, out=out)
+
+    def arl(self, x: Any, out: Any = None) -> Any:
+        return self.apply("arl", x, out=out)
+
+    def exp(self, x: Any, out: Any = None) -> Any:
+        return self.apply("exp", x, out=out)
+
+    def log(self, x: Any, out: Any = None) -> Any:
+        return self.apply("log", x, out=out)
+
+    def lit(self, x: Any, y: Any, w: Any, out: Any = None) -> Any:
+        return self.apply("lit", x, y, w, out=out)
+
+
+def dot_op(terms: Sequence[Any]) -> str | None:
+    """The dot-product primitive a list of terms is (pairs (a, b), DPH's last a bare value):
+    ``dp3``, ``dp4``, ``dph``, or None."""
+    pairs = [isinstance(t, tuple) for t in terms]
+    if pairs == [True] * 3:
+        return "dp3"
+    if pairs == [True] * 4:
+        return "dp4"
+    if pairs == [True, True, True, False]:
+        return "dph"
+    return None
+
+
+def dot_operands(terms: Sequence[Any]) -> list[Any]:
+    """A dot product's operands in the primitive's order: the a's, then the b's (DPH: then the
+    bare w)."""
+    pairs = [t for t in terms if isinstance(t, tuple)]
+    rest = [t for t in terms if not isinstance(t, tuple)]
+    return [a for a, _ in pairs] + [b for _, b in pairs] + rest

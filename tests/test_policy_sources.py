@@ -11,11 +11,10 @@ from pathlib import Path
 import pytest
 
 VPASM = Path(__file__).resolve().parent.parent / "vpasm"
-#: Every module on a policy's path: the instructions' definitions, the policies, the float math,
-#: the executors (reference, NumPy plan, compiled tier), the front end of a run.
-POLICY_PATH = ["asm/semantics.py", "sim/numerics.py", "sim/fmath.py", "sim/fpenv.py",
-               "sim/runtime.py", "sim/backends/__init__.py", "sim/backends/reference.py",
-               "sim/backends/simd.py", "sim/backends/fused.py", "sim/backends/scalar.py"]
+#: Every module on a policy's path: the instructions' definitions and the whole simulator layer
+#: (the policies, the float math, the executors, the front end of a run).
+POLICY_PATH = ["asm/semantics.py", *sorted(p.relative_to(VPASM).as_posix()
+                                           for p in (VPASM / "sim").rglob("*.py"))]
 TRANSCENDENTAL = {"exp", "exp2", "expm1", "exp10", "log", "log2", "log10", "log1p", "power",
                   "float_power", "pow", "logaddexp", "logaddexp2", "sinh", "cosh", "tanh",
                   "sin", "cos", "tan", "arctan2", "cbrt", "fma"}

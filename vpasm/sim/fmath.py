@@ -128,6 +128,11 @@ _SHIFTER_BITS = 0x4338000000000000
 _INF = math.inf
 _NAN = math.nan
 _TINY_EXP2 = math.ldexp(1.0, -60)  # below this |x|, 2^x rounds to 1
+# exp2_64's range tests on the bits of |x|: 2^-60, 1024 and 1080 (the float64 layout is
+# monotonic in the magnitude for non-negative bit patterns).
+_TINY_EXP2_BITS = 0x3C30000000000000
+_EXP2_HI_BITS = 0x4090000000000000
+_EXP2_LO_BITS = 0x4090E00000000000
 
 with localcontext() as _ctx:
     _ctx.prec = _PREC + 5
@@ -232,7 +237,17 @@ def _exp2_64(x: float) -> float:
     # NaN is removed first with a quiet compare: the ordered compares after it may be
     # signalling ones (vector code), which would raise the invalid flag on a NaN.
     xq = x if x == x else 0.0
-    xc = xq if (xq > -1080.0) & (xq < 1024.0) & (abs(xq) >= _TINY_EXP2) else 0.0
+    # The range test is made on the bits and applied with an integer mask (an arithmetic
+    # shift of a difference, which LLVM cannot turn back into a select): a float select
+    # ``xq if in range else 0.0`` let LLVM move the multiplication below into both of its
+    # sides (its licence: flags are not part of a value), so ``xq * 32`` was computed for
+    # every x, and overflowed for |x| > DBL_MAX / 32 on CPUs without AVX-512 (issue 27 item
+    # 11: NUMBA_CPU_NAME=generic or haswell). NaN's bits are above both limits.
+    xb = _jit.f64_bits(x)
+    ab = xb & 0x7FFFFFFFFFFFFFFF
+    limit = _EXP2_HI_BITS if xb >= 0 else _EXP2_LO_BITS
+    keep = ((ab - limit) >> 63) & ~((ab - _TINY_EXP2_BITS) >> 63)
+    xc = _jit.f64_from_bits(xb & keep)
     # k = round(32 x) by the 1.5 * 2^52 shifter (exact: |32 x| < 2^16); the integer is in the
     # low bits of t. f = x - k/32 is exact (32 x and k are on the same grid, |f| <= 1/64).
     t = xc * 32.0 + _SHIFTER

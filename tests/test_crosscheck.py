@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, note, settings
+from hypothesis import example, given, note, settings
 from hypothesis import strategies as st
 from strategies import programs
 
@@ -35,8 +35,28 @@ def test_programs_agree_with_gl(path: Path, extremes: bool) -> None:
     assert report.ok, json.dumps(report.as_dict(), indent=1)
 
 
+# Found by the dev profile (issue 27 item 20): SLT(-0, +0) is 1 on both spec sides, 0 in the
+# model (IEEE's order), so the bound was built around the wrong value.
+ITEM20 = """!!VP1.0
+ARL A0.x, R0.x;
+ARL A0.x, R0.x;
+MOV R0.x, v[TEX0].x;
+MUL R0.x, v[TEX1].x, v[TEX1].x;
+MUL R0.x, v[TEX4].x, v[TEX4].x;
+MUL R0.x, v[WGHT].x, R0.x;
+MUL R0.x, v[7].x, R0.x;
+SLT R0.x, R0.x, v[OPOS].x;
+SGE R0.x, v[OPOS].x, v[OPOS].x;
+SLT R2.xy, v[TEX2].xwxx, R0.xyxx;
+MUL R0.x, R0.x, v[6].x;
+DP3 o[HPOS].x, R2.yxxx, v[FOGC].xwwx;
+END
+"""
+
+
 @settings(max_examples=40, deadline=None)
 @given(programs(versions=(Version.VP10, Version.VP11)), st.integers(0, 1000), st.booleans())
+@example(vpasm.parse(ITEM20), 522, True)
 def test_generated_programs_agree_with_gl(program: vpasm.Program, seed: int,
                                           extremes: bool) -> None:
     if program.position_invariant:  # GL computes HPOS itself there: nothing of ours to compare

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..asm.errors import InputError
 from ..asm.semantics import Arithmetic, Machine
+from ..sim import numerics as nm
 from ..sim.backends import RunInputs, full_attribute, gather
 
 EPS32 = 2.0**-23  # an ulp of float32 relative to the value (upper bound for normal numbers)
@@ -64,13 +65,15 @@ def _finish(v: np.ndarray, e: np.ndarray) -> Bounded:
     return Bounded(v, e)
 
 
-def _mul(a: Bounded, b: Bounded) -> Bounded:
+def _mul(a: Bounded, b: Bounded, signed: bool = False) -> Bounded:
     with np.errstate(all="ignore"):
         v = a.v * b.v
         e = np.abs(a.v) * b.e + np.abs(b.v) * a.e + a.e * b.e + _rho(v)
         zero_a, zero_b = (a.v == 0) & (a.e == 0), (b.v == 0) & (b.e == 0)
         exact_zero = zero_a | zero_b
-        v = np.where(exact_zero, 0.0, v)  # §2.14.1.11: 0 * x = 0 ...
+        # §2.14.1.11: 0 * x = +0 ... (``signed``: a policy that keeps IEEE's sign there)
+        zero = np.where(np.signbit(a.v) != np.signbit(b.v), -0.0, 0.0) if signed else 0.0
+        v = np.where(exact_zero, zero, v)
         # ... but a side that multiplies as IEEE does (fast, GL) gives NaN for 0 * Inf: where
         # the other factor is or may be non-finite, the product is unbounded.
         tame_a = np.isfinite(a.v) & np.isfinite(a.e)
@@ -105,12 +108,86 @@ def _uncertain(decision: np.ndarray, width: np.ndarray) -> np.ndarray:
         return ~(np.abs(decision) > width)
 
 
+def _order_key(v: np.ndarray) -> np.ndarray:
+    """float64 values as int64 keys in the §2.14.1.11 total order: -NaN < -Inf < ... < -0 <
+    +0 < ... < +Inf < +NaN (every NaN of one sign alike: NaN results carry no payload)."""
+    i = np.asarray(v, dtype=np.float64).view(np.int64)
+    mag = i & np.int64(0x7FFFFFFFFFFFFFFF)
+    mag = np.minimum(mag, np.int64(0x7FF0000000000001))  # NaNs of one sign: one key
+    return np.where(i < 0, -mag - 1, mag)
+
+
+@dataclass(frozen=True)
+class ZeroRules:
+    """How a policy orders and signs zeros and NaNs where the model's value must follow it
+    exactly (an exact value feeds a later SLT/SGE, and an RCP of a zero is an infinity of the
+    zero's sign). Read off the policy itself (`of`), so that no policy is named here; the
+    defaults are the spec's: the §2.14.1.11 total order, ``0 * x = +0``, and MIN/MAX/ABS as the
+    RTL writes them (``a < b ? a : b``, ``a >= b ? a : b``, ``t >= 0 ? t : -t``)."""
+
+    total_order: bool = True  # SLT/SGE: -NaN < -Inf < ... < -0 < +0 < ... < +Inf < +NaN
+    signed_products: bool = False  # an exact zero product has IEEE's sign, not +0
+    abs_negative_zero: bool = True  # the sign bit of ABS(-0)
+    min_zeros: tuple[bool, bool] = (True, False)  # sign bits of MIN(+0, -0), MIN(-0, +0)
+    max_zeros: tuple[bool, bool] = (False, True)  # sign bits of MAX(+0, -0), MAX(-0, +0)
+
+    @classmethod
+    def of(cls, policy: Any) -> ZeroRules:
+        def sign(x: Any) -> bool:
+            return bool(np.signbit(x))
+
+        pairs = ((0.0, -0.0), (-0.0, 0.0))
+        return cls(bool(policy.slt(-0.0, 0.0)), sign(policy.mul(0.0, -1.0)),
+                   sign(policy.abs(-0.0)),
+                   (sign(policy.min(*pairs[0])), sign(policy.min(*pairs[1]))),
+                   (sign(policy.max(*pairs[0])), sign(policy.max(*pairs[1]))))
+
+
+def _order_key(v: np.ndarray) -> np.ndarray:
+    """float64 values as int64 keys in the §2.14.1.11 total order: -NaN < -Inf < ... < -0 <
+    +0 < ... < +Inf < +NaN (every NaN of one sign alike: NaN results carry no payload)."""
+    i = np.asarray(v, dtype=np.float64).view(np.int64)
+    mag = i & np.int64(0x7FFFFFFFFFFFFFFF)
+    mag = np.minimum(mag, np.int64(0x7FF0000000000001))  # NaNs of one sign: one key
+    return np.where(i < 0, -mag - 1, mag)
+
+
+def _zeros(v: np.ndarray, a: np.ndarray, b: np.ndarray, signs: tuple[bool, bool]
+           ) -> np.ndarray:
+    """``v`` where a and b are zeros of opposite signs replaced by the zero of ``signs``
+    ((+0, -0) first, then (-0, +0))."""
+    mixed = (a == 0) & (b == 0) & (np.signbit(a) != np.signbit(b))
+    first = np.where(signs[0], -0.0, 0.0)
+    second = np.where(signs[1], -0.0, 0.0)
+    return np.where(mixed, np.where(np.signbit(b), first, second), v)
+
+
+def _plus_nan(v: np.ndarray, *operands: np.ndarray) -> np.ndarray:
+    """``v`` with +NaN wherever an operand is NaN (§2.14.1.11: NaN results are +NaN)."""
+    nan = np.zeros(np.shape(v), dtype=bool)
+    for x in operands:
+        nan |= np.isnan(x)
+    return np.where(nan, np.nan, v)
+
+
 class Bounds(Arithmetic):
     """The instructions' arithmetic on `Bounded` values over ``n`` vertices: each operation's
-    exact result and the bound on its error (the rules in this module's docstring)."""
+    exact result and the bound on its error (the rules in this module's docstring).
 
-    def __init__(self, n: int) -> None:
+    ``rules``: where the model's value follows the checked policy's zeros and order (see
+    `ZeroRules`). The model's value must be the one that policy's sides compute: with IEEE's
+    order under spec, SLT(-0, +0) was 0 in the model and 1 on both sides, and the bound was
+    built around the wrong value (issue 27 item 20)."""
+
+    def __init__(self, n: int, rules: ZeroRules | None = None) -> None:
         self.n = n
+        self.rules = rules or ZeroRules()
+
+    def _less(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        if self.rules.total_order:
+            return _order_key(a) < _order_key(b)
+        with np.errstate(all="ignore"):
+            return a < b
 
     def const(self, x: float) -> Bounded:
         return Bounded(np.full(self.n, x), np.zeros(self.n))
@@ -122,25 +199,32 @@ class Bounds(Arithmetic):
         return _add(a, b)
 
     def mul(self, a: Bounded, b: Bounded) -> Bounded:
-        return _mul(a, b)
+        return _mul(a, b, self.rules.signed_products)
 
     def dot(self, terms: Sequence[Any]) -> Bounded:
         """Any order of summation (GL may reassociate or fuse), so each sum's rounding is an ulp
         of the sum of the terms' magnitudes."""
-        values = [_mul(*t) if isinstance(t, tuple) else t for t in terms]
+        values = [_mul(*t, self.rules.signed_products) if isinstance(t, tuple) else t
+                  for t in terms]
         mag = sum(np.abs(t.v) + t.e for t in values)
         acc = values[0]
         for t in values[1:]:
             acc = _add(acc, t, magnitude=mag)
         return acc
 
-    @staticmethod
-    def min(a: Bounded, b: Bounded) -> Bounded:
-        return Bounded(np.minimum(a.v, b.v), np.maximum(a.e, b.e))
+    # MIN, MAX and ABS as the RTL writes them (``a < b ? a : b``, ``a >= b ? a : b``,
+    # ``t >= 0 ? t : -t``), NaN results +NaN: the sign of a zero they pass on is the one the
+    # spec's sides compute (np.minimum / np.maximum / np.abs choose other signs: ABS(-0) is
+    # -0 here, MAX(+0, -0) is +0), and it decides a later SLT/SGE in the total order.
+    def min(self, a: Bounded, b: Bounded) -> Bounded:
+        with np.errstate(all="ignore"):
+            v = _zeros(np.where(a.v < b.v, a.v, b.v), a.v, b.v, self.rules.min_zeros)
+        return Bounded(_plus_nan(v, a.v, b.v), np.maximum(a.e, b.e))
 
-    @staticmethod
-    def max(a: Bounded, b: Bounded) -> Bounded:
-        return Bounded(np.maximum(a.v, b.v), np.maximum(a.e, b.e))
+    def max(self, a: Bounded, b: Bounded) -> Bounded:
+        with np.errstate(all="ignore"):
+            v = _zeros(np.where(a.v >= b.v, a.v, b.v), a.v, b.v, self.rules.max_zeros)
+        return Bounded(_plus_nan(v, a.v, b.v), np.maximum(a.e, b.e))
 
     @staticmethod
     def _compare(v: np.ndarray, a: Bounded, b: Bounded) -> Bounded:
@@ -149,16 +233,20 @@ class Bounds(Arithmetic):
         return Bounded(v.astype(np.float64), np.where(flip, 1.0, 0.0))
 
     def slt(self, a: Bounded, b: Bounded) -> Bounded:
-        with np.errstate(all="ignore"):
-            return self._compare(a.v < b.v, a, b)
+        return self._compare(self._less(a.v, b.v), a, b)
 
     def sge(self, a: Bounded, b: Bounded) -> Bounded:
+        if self.rules.total_order:
+            return self._compare(~self._less(a.v, b.v), a, b)
         with np.errstate(all="ignore"):
             return self._compare(a.v >= b.v, a, b)
 
-    @staticmethod
-    def abs(x: Bounded) -> Bounded:
-        return Bounded(np.abs(x.v), x.e)
+    def abs(self, x: Bounded) -> Bounded:
+        with np.errstate(all="ignore"):
+            v = np.where(x.v >= 0, x.v, -x.v)
+        v = np.where((x.v == 0) & np.signbit(x.v), -0.0 if self.rules.abs_negative_zero
+                     else 0.0, v)
+        return Bounded(_plus_nan(v, x.v), x.e)
 
     @staticmethod
     def arl(t: Bounded) -> Bounded:
@@ -232,6 +320,12 @@ class Bounds(Arithmetic):
             jump = (t.e > 0) & (_uncertain(near, t.e) | _uncertain(a, t.e))
             ey = t.e * np.exp2(-qx) + _rho(qy)
             ez = t.e / (a * np.log(2)) + APPX + _rho(qz)
+            # §2.14.1.10.16's special values: LOG(+-0) = (-Inf, 1, -Inf), LOG(+-Inf) = (+Inf,
+            # 1, +Inf), NaN in, NaN out (frexp gives -1, 0 or NaN's there).
+            special = (a == 0) | np.isinf(a)
+            qx = np.where(special, qz, np.where(np.isnan(a), np.nan, qx))
+            qy = np.where(special, 1.0, np.where(np.isnan(a), np.nan, qy))
+            ey = np.where(special & (t.e == 0), 0.0, ey)
         return [_finish(qx, np.where(jump, INF, 0.0)), _finish(qy, np.where(jump, INF, ey)),
                 _finish(qz, np.where(jump, INF, ez))]
 
@@ -300,7 +394,8 @@ def output_bounds(inputs: RunInputs) -> tuple[dict[int, np.ndarray], Machine]:
     """{output index: (n, 4) tolerance} for the requested outputs, and the machine that
     computed them (its registers hold `Bounded` values). The model bounds how far *each* side
     may be from the exact value; two sides may then differ by twice that."""
-    machine = Machine(inputs.program, Bounds(inputs.n), BoundReads(inputs)).run()
+    rules = ZeroRules.of(nm.get(inputs.numerics))
+    machine = Machine(inputs.program, Bounds(inputs.n, rules), BoundReads(inputs)).run()
     out = {o: 2.0 * np.stack([machine.outputs[o][c].e for c in range(4)], axis=1)
            for o in inputs.outputs}
     return out, machine

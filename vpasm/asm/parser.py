@@ -49,7 +49,9 @@ def _lark() -> Lark:
     for marker, cls in _CLASS_MARKERS.items():
         names = [o.name for o in OPCODES.values() if o.cls is cls]
         text = text.replace(marker, " | ".join(f'"{n}"' for n in names))
-    return Lark(text, parser="lalr", lexer="contextual", maybe_placeholders=False)
+    # cache=True: lark keeps the LALR tables in a file of the temp folder keyed by the grammar
+    # text and options, so a new process loads them (~15 ms) instead of building them (~200 ms).
+    return Lark(text, parser="lalr", lexer="contextual", maybe_placeholders=False, cache=True)
 
 
 # What each terminal is called in a message.

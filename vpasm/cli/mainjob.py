@@ -15,7 +15,9 @@ from __future__ import annotations
 import io
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
@@ -24,6 +26,9 @@ from .._io import SOURCE_TREE, shipped, write_atomic
 from ..asm.errors import VPError
 from ..scene.layouts import LectureLighting
 from ..scene.meshes import tetra_sphere
+from ..sim.numerics import NAMES
+
+_T = TypeVar("_T")
 
 # Output next to the project in a checkout (make run); in the working folder when installed.
 ROOT = SOURCE_TREE if SOURCE_TREE is not None else Path.cwd()
@@ -50,11 +55,15 @@ def lecture_lighting(out_dir: Path, depth: int = 6) -> dict[str, np.ndarray]:
     constants = scene.constants()
     attrs = {"OPOS": sphere.positions, "NRML": sphere.normals}
     results: dict[str, np.ndarray] = {}
-    for numerics in ("spec", "fast", "exact"):
-        t = time.perf_counter()
-        results[numerics] = run(program, attrs, constants, numerics=numerics)
-        ms = (time.perf_counter() - t) * 1e3
-        print(f"  {numerics:5s}: {sphere.positions.shape[0]} vertices in {ms:.1f} ms")
+    n = sphere.positions.shape[0]
+    print(f"  {n} vertices; a process's first run pays the one-off costs (imports, compiled "
+          "code loaded,\n  the plan built), the later runs are the steady state (median of "
+          f"{STEADY_RUNS}):")
+    for numerics in NAMES:
+        first, steady, results[numerics] = timed_runs(
+            lambda policy=numerics: run(program, attrs, constants, numerics=policy))
+        print(f"  {numerics:5s}: first run {first:.1f} ms (one-off {max(first - steady, 0):.1f}"
+              f" ms), then {steady:.1f} ms a run")
     spec, exact = results["spec"], results["exact"]
     expected = scene.expected_color(sphere.normals)
     for name in ("HPOS", "COL0"):
@@ -73,6 +82,24 @@ def lecture_lighting(out_dir: Path, depth: int = 6) -> dict[str, np.ndarray]:
     write_atomic(target, buf.getvalue())
     print(f"wrote {shown(target)}")
     return spec
+
+
+STEADY_RUNS = 5
+
+
+def timed_runs(fn: Callable[[], _T]) -> tuple[float, float, _T]:
+    """(first call's ms, median ms of the next STEADY_RUNS calls, the first call's result): the
+    first one includes what a process pays once (imports, compiled code loaded, plans built),
+    the median is the steady state a program run frame after frame sees."""
+    t = time.perf_counter()
+    result = fn()
+    first = (time.perf_counter() - t) * 1e3
+    times = []
+    for _ in range(STEADY_RUNS):
+        t = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - t) * 1e3)
+    return first, float(np.median(times)), result
 
 
 def shown(path: Path) -> str:

@@ -46,3 +46,42 @@ def read_program(path: str) -> Any:
     from .. import parse
 
     return parse(read_source(path), path)
+
+
+def rate_text(per_second: float) -> str:
+    """A rate of vertices as a person reads it, three significant figures in the unit that
+    fits (never "0.0 M vertices/s" for a slow run)."""
+    for scale, unit in ((1e9, "G "), (1e6, "M "), (1e3, "k ")):
+        if per_second >= scale * 0.9995:  # 999.96 k is 1 M, not "1e+03 k"
+            return f"{per_second / scale:.3g} {unit}vertices/s"
+    return f"{per_second:.3g} vertices/s"
+
+
+def print_table(out: Any, table: Any) -> None:
+    """Print a rich ``Table`` on ``out`` (a rich Console) without ever cutting a cell: cells
+    wrap at spaces, and where even that cannot fit the console (an 80-column terminal and a
+    table of many numbers), the rows are printed one after another as ``header: value``
+    lines instead. rich's own answer, an ellipsis in place of a number's last digits (its
+    exponent), is never wanted."""
+    from rich.measure import Measurement
+
+    for column in table.columns:
+        column.overflow = "fold"  # the last resort inside a cell: never an ellipsis
+    wide = out.options.update_width(1 << 16)  # measured unclamped by the console width
+    if Measurement.get(out, wide, table).minimum <= out.width:
+        out.print(table)
+        return
+    if table.title:
+        out.print(table.title)
+    from rich.table import Table
+
+    rows = list(zip(*(list(c.cells) for c in table.columns), strict=True))
+    for i, cells in enumerate(rows):
+        record = Table.grid(padding=(0, 2))
+        record.add_column(justify="right", style="bold", no_wrap=True)
+        record.add_column(overflow="fold")
+        for column, cell in zip(table.columns, cells, strict=True):
+            record.add_row(column.header, cell)
+        if i:
+            out.print()
+        out.print(record)

@@ -11,6 +11,7 @@ import contextlib
 import io
 import os
 import re
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -40,7 +41,7 @@ from ..sim.runtime import (
     run,
 )
 from ..sim.tracing import check_finite, trace
-from .common import UsageError, read_program
+from .common import UsageError, print_table, rate_text, read_program
 
 #: Seconds to wait for a --dask scheduler before saying it cannot be reached.
 DASK_CONNECT_TIMEOUT = 10
@@ -221,7 +222,7 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
         for name, a in results.items():
             lo, hi = _column_stats(a)
             table.add_row(name, fmt(lo), fmt(hi), fmt(a[0]) if n else "-")
-        out.print(table)
+        print_table(out, table)
         if args.out:
             out.print(f"wrote {args.out}")
         if report is not None:
@@ -267,7 +268,36 @@ class _Rate(ProgressColumn):
     """Vertices per second so far."""
 
     def render(self, task: Any) -> Text:
-        return Text(f"{task.speed / 1e6:.1f} M vertices/s" if task.speed else "")
+        return Text(rate_text(task.speed) if task.speed else "")
+
+
+class _Count(ProgressColumn):
+    """Vertices done of the total (the rate beside it says "vertices"). The total is None
+    until the run has checked its inputs and knows it: rich's format columns cannot format
+    None, so this one says what it knows."""
+
+    def render(self, task: Any) -> Text:
+        done = f"{int(task.completed):,}"
+        return Text(f"{done}/{int(task.total):,}" if task.total is not None else done)
+
+
+class _PipedProgress:
+    """Progress for a run whose standard error is not a terminal (a log, a pipe): a plain line
+    every `every` seconds, so that a slow run still says it is alive without the terminal's
+    redrawn bar."""
+
+    def __init__(self, what: str, every: float = 10.0) -> None:
+        self.what, self.every = what, every
+        self.started = self.last = time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.perf_counter()
+        if now - self.last < self.every or done >= total:
+            return
+        self.last = now
+        rate = done / (now - self.started) if now > self.started else 0.0
+        print(f"{self.what}: {done:,}/{total:,} vertices ({100 * done / max(total, 1):.0f} %), "
+              f"{rate_text(rate)}", file=sys.stderr, flush=True)
 
 
 def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
@@ -279,21 +309,26 @@ def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
     attributes = parse_attributes(args.attr, mapped=True)
     constants = parse_constants(args.constants, args.const)
     outputs, options = _run_options(args)
-    columns = [TextColumn("{task.description}"), BarColumn(),
-               TextColumn("{task.completed:,}/{task.total:,} vertices"), _Rate(),
-               TimeRemainingColumn()]
+    columns = [TextColumn("{task.description}"), BarColumn(bar_width=20), _Count(),
+               _Rate(), TimeRemainingColumn()]
     err = Console(stderr=True)
     started = time.perf_counter()
     with contextlib.ExitStack() as stack:
         client = stack.enter_context(_dask_client(args.dask)) if args.dask else None
         progress = stack.enter_context(Progress(*columns, console=err, transient=True,
                                                 disable=not err.is_terminal))
-        task = progress.add_task(f"running {args.file}", total=None)
+        task = progress.add_task("running", total=None)
+        piped = _PipedProgress(f"running {args.file}")
+
+        def note(done: int, total: int) -> None:
+            if err.is_terminal:
+                progress.update(task, completed=done, total=total)
+            else:
+                piped(done, total)
+
         paths = run_to(args.out, program, attributes, constants, outputs, args.numerics,
                        args.backend, args.vertices, chunk=args.chunk, overwrite=args.overwrite,
-                       client=client,
-                       progress=lambda done, total: progress.update(task, completed=done,
-                                                                    total=total), **options)
+                       client=client, progress=note, **options)
     seconds = time.perf_counter() - started
     shapes = {name: NpyFile.open(path).shape for name, path in paths.items()}
     n = next(iter(shapes.values()))[0] if shapes else 0
@@ -303,7 +338,7 @@ def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
     else:
         for name, path in paths.items():
             out.print(f"wrote {path} {shapes[name]}")
-        out.print(f"{n} vertices in {seconds:.2f} s ({n / seconds / 1e6:.1f} M vertices/s)")
+        out.print(f"{n} vertices in {seconds:.2f} s ({rate_text(n / seconds)})")
     return 0
 
 
@@ -336,7 +371,7 @@ def cmd_trace(args: argparse.Namespace, out: Console) -> int:
         table.add_row(f"*.{m}" if m else "", str(s.line), s.text,
                       "\n".join(vec(o) for o in s.operands), vec(s.result), s.mask,
                       changed or "-")
-    out.print(table)
+    print_table(out, table)
     return 0
 
 
@@ -429,7 +464,7 @@ def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
             table.add_row(o.name, f"{o.max_abs:.3g}", str(o.max_ulp),
                           f"[red]{o.beyond}[/red]" if o.beyond else "0",
                           f"{o.tolerance:.3g}", str(o.unbounded))
-        out.print(table)
+        print_table(out, table)
         if side.worst_vertex is not None:
             out.print(f"worst vertex {side.worst_vertex} ({side.worst_output}, "
                       f"{side.ratio:.3g} of its tolerance)")

@@ -17,7 +17,7 @@ from rich.table import Table
 
 from .._io import json_text
 from ..asm.errors import InputError
-from .common import UsageError
+from .common import UsageError, print_table
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
 
@@ -192,7 +192,7 @@ def _validate_sweep(args: argparse.Namespace, out: Console) -> int:
     else:
         title = (f"lighting validation of {what}, backend {args.backend}, numerics "
                  f"{args.numerics}")
-        out.print(_sweep_table(rows, title, folder))
+        print_table(out, _sweep_table(rows, title, folder))
         for i, r in enumerate(rows, 1):
             if r.error is not None:
                 # The message names the file (or the grid point) itself.

@@ -13,7 +13,7 @@ from rich.table import Table
 
 from .._io import write_atomic
 from ..asm.errors import InputError
-from .common import EXIT_FAIL, EXIT_OK, read_program
+from .common import EXIT_FAIL, EXIT_OK, print_table, read_program
 from .run import parse_attributes, parse_constants
 
 
@@ -69,7 +69,7 @@ def cmd_tradeoff(args: argparse.Namespace, out: Console) -> int:
         table.add_column(h, justify="left" if h in ("combination", "worst output") else "right")
     for row, r in zip(tr.table_rows(report), report.rows, strict=True):
         table.add_row(*row, style=None if r.inside else "red")
-    out.print(table)
+    print_table(out, table)
     q = report.requirement
     if q is not None:
         out.print(f"requested outputs need {q.instructions}/{q.instructions_total} instructions,"

@@ -1,0 +1,100 @@
+"""Issue 27, items 1 and 16: the commands that draw, run in a real (pseudo-)terminal of 80
+columns, the way a user sees them; piped output hides what only a terminal draws."""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+from contextlib import redirect_stderr
+from pathlib import Path
+
+import numpy as np
+from terminal import assert_drawn_cleanly, vpasm_in_terminal
+
+ROOT = Path(__file__).resolve().parent.parent
+LECTURE = ROOT / "programs" / "lecture_lighting.vp"
+SCENE = ROOT / "examples" / "scenes" / "lecture.toml"
+
+
+def _streamed_inputs(tmp_path: Path, n: int = 20_000) -> list[str]:
+    rng = np.random.default_rng(27)
+    pos, nrm = tmp_path / "pos.npy", tmp_path / "nrm.npy"
+    np.save(pos, rng.normal(size=(n, 4)))
+    np.save(nrm, rng.normal(size=(n, 3)))
+    return ["--attr", f"OPOS={pos}", "--attr", f"NRML={nrm}", "--const", "c[38]=5"]
+
+
+def test_hardening2_item01_run_out_progress_in_a_terminal(tmp_path: Path) -> None:
+    # The progress line formatted the total before the run knew it (None): a TypeError in any
+    # terminal, invisible when piped. Small chunks make it draw many times.
+    folder = tmp_path / "out"
+    result = vpasm_in_terminal("run", str(LECTURE), *_streamed_inputs(tmp_path), "--out",
+                               str(folder), "--chunk", "1000")
+    assert_drawn_cleanly(result)
+    assert np.load(folder / "COL0.npy").shape == (20_000, 4)
+    assert "20000 vertices in" in result.text
+
+
+def test_hardening2_item01_run_out_dask_progress_in_a_terminal(tmp_path: Path) -> None:
+    folder = tmp_path / "out"
+    result = vpasm_in_terminal("run", str(LECTURE), *_streamed_inputs(tmp_path), "--out",
+                               str(folder), "--chunk", "5000", "--dask", "local")
+    assert_drawn_cleanly(result)
+    assert np.load(folder / "HPOS.npy").shape == (20_000, 4)
+
+
+def test_hardening2_item16_rates_keep_their_figures() -> None:
+    from vpasm.cli.common import rate_text
+
+    # A slow run is not "0.0 M vertices/s"; each rate keeps three figures in its own unit.
+    assert rate_text(36_400.0) == "36.4 k vertices/s"
+    assert rate_text(12.0) == "12 vertices/s"
+    assert rate_text(4_180_000.0) == "4.18 M vertices/s"
+    assert rate_text(999_990.0) == "1 M vertices/s"
+    assert rate_text(2.5e9) == "2.5 G vertices/s"
+
+
+def test_hardening2_item16_a_piped_run_says_it_is_alive() -> None:
+    from vpasm.cli.run import _PipedProgress
+
+    note = _PipedProgress("running x.vp", every=0.0)
+    err = io.StringIO()
+    with redirect_stderr(err):
+        note(1_000, 10_000)
+        note(10_000, 10_000)  # the end: the summary line says it, not the progress
+    lines = err.getvalue().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("running x.vp: 1,000/10,000 vertices (10 %)")
+
+
+def test_hardening2_item16_run_table_keeps_every_number_in_80_columns(tmp_path: Path) -> None:
+    prog = tmp_path / "wide.vp"
+    prog.write_text("!!VP1.0\nMOV o[HPOS], v[0];\nMOV o[COL0], v[3];\nMOV o[TEX0], v[8];\nEND\n")
+    values = "-1.23456e-20,3.40282e+38,-7.65432e-31,1.11111e+22"
+    result = vpasm_in_terminal("run", str(prog), "--attr", f"OPOS={values}", "--attr",
+                               f"COL0={values}", "--attr", f"TEX0={values}")
+    assert_drawn_cleanly(result)
+    expected = [f"{float(np.float32(x)):.6g}" for x in values.split(",")]
+    # Three outputs x (min, max, vertex 0): every number whole, exponent included.
+    for number in expected:
+        assert result.text.count(number) == 9, (number, result.text)
+    assert "…" not in result.text
+
+
+def test_hardening2_item16_sweep_table_keeps_every_number_in_80_columns() -> None:
+    args = ["validate-lighting", str(SCENE), "--grid", "n_s=1,5"]
+    result = vpasm_in_terminal(*args)
+    assert_drawn_cleanly(result)
+    doc = json.loads(vpasm_in_terminal(*args, "--json", columns=200).text)
+    shown = set(re.findall(r"[-+0-9.e]+", result.text))
+    for row in doc["rows"]:
+        for key in ("max_error", "mean_error", "max_tolerance"):
+            assert f"{row[key]:.3g}" in shown, (key, result.text)
+    assert "…" not in result.text
+
+
+def test_hardening2_item16_trace_fits_80_columns() -> None:
+    trace = vpasm_in_terminal("trace", str(LECTURE), "--attr", "OPOS=1e30,2,3,1", "--const",
+                              "c[0]=1e20,-3e-30,1,1", "--const", "c[38]=5")
+    assert_drawn_cleanly(trace)
+    assert "1e+30" in trace.text and "-3e-30" in trace.text and "…" not in trace.text

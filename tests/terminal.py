@@ -123,13 +123,16 @@ def assert_fits(result: TerminalRun) -> None:
     assert not wide, f"lines wider than {result.columns} columns: {wide!r}\n" + _shown(result)
 
 
-def assert_drawn_cleanly(result: TerminalRun, returncode: int | None = 0) -> None:
-    """The usual checks: the exit status (``None``: any), no traceback, every line within the
-    terminal's width."""
+def assert_drawn_cleanly(result: TerminalRun, returncode: int | None = 0,
+                         fits: bool = True) -> None:
+    """The usual checks: the exit status (``None``: any), no traceback, and (``fits``) every
+    line within the terminal's width. Pass ``fits=False`` for a command that prints plain
+    lines (not rich's tables or progress): the terminal wraps those itself, losing nothing."""
     assert_no_traceback(result)
     if returncode is not None:
         assert result.returncode == returncode, _shown(result)
-    assert_fits(result)
+    if fits:
+        assert_fits(result)
 
 
 def _shown(result: TerminalRun) -> str:

@@ -183,8 +183,22 @@ def tracked(ctx: LayoutContext, matrix: str, transform: str) -> np.ndarray:
 
 def half_angle(direction: object) -> np.ndarray:
     """Blinn's unit half-angle vector between the direction towards an infinite light and an
-    infinite viewer's (0, 0, 1): the lecture program's one constant c[33]."""
-    return unit(unit(direction) + np.array([0.0, 0.0, 1.0]))
+    infinite viewer's (0, 0, 1): the lecture program's one constant c[33].
+
+    A light straight behind the surface as the viewer sees it (direction (0, 0, -k), L = -V)
+    has no half vector: L + V is zero. The lecture layout then gives h = (0, 0, 0), which
+    says what the highlight is there: n.h = 0 for every normal, so the specular term
+    max(n.h, 0)^n_s is 0 (with n_s = 0 it is 1 where n.L > 0, as it is for every h, since
+    LIT takes 0^0 as 1). The OpenGL equation `vpasm validate-lighting` checks against takes
+    the same zero h (verify.lighting), and no normal both faces that light and the viewer,
+    so the choice only decides a highlight nobody can see head-on."""
+    towards = unit(direction) + np.array([0.0, 0.0, 1.0])
+    largest = float(np.abs(towards).max())
+    if largest == 0.0:  # L = -V exactly: h undefined (see above)
+        return np.zeros(3)
+    # Scaled before its length is taken: a light a hair off -V leaves a sum so small that
+    # its squared length would underflow to 0 in float64.
+    return unit(towards / largest)
 
 
 def _rgb(v: Sequence[float]) -> np.ndarray:
@@ -266,7 +280,8 @@ LAYOUTS: Final[dict[str, Layout]] = {
             ("c[0..3]", "MODELVIEW_PROJECTION_NV, IDENTITY_NV (tracked)"),
             ("c[4..7]", "MODELVIEW, INVERSE_TRANSPOSE_NV (tracked; rows 0-2 are read)"),
             ("c[32].xyz", "unit eye-space direction towards the light"),
-            ("c[33].xyz", "unit half-angle vector normalize(L + (0, 0, 1))"),
+            ("c[33].xyz", "unit half-angle vector normalize(L + (0, 0, 1)); (0, 0, 0) for "
+                          "L = (0, 0, -1), where it is undefined: no highlight"),
             ("c[35].x", "diffuse product Md * Ld (grey)"),
             ("c[35].y", "emission + Ma * (global ambient + La) (grey)"),
             ("c[36].xyz", "specular product Ms * Ls"),

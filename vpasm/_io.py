@@ -14,7 +14,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from .asm.errors import InputError
+from .asm.errors import InputError, escape_text
 
 _PACKAGE = Path(__file__).resolve().parent
 #: The source checkout vpasm runs from, or None when it is installed (a wheel): the folder
@@ -31,6 +31,64 @@ def shipped(*parts: str) -> Path:
     ``program = "../../programs/..."`` still resolves)."""
     base = SOURCE_TREE if SOURCE_TREE is not None else _PACKAGE / "_data"
     return base.joinpath(*parts)
+
+
+#: The longest name one component of a path may have where the file system cannot say
+#: (POSIX's NAME_MAX on Linux, macOS and Windows' NTFS alike).
+NAME_MAX = 255
+
+
+def _name_max(path: Path) -> int:
+    """The longest component name the file system holding ``path`` (or its nearest folder
+    that exists) takes."""
+    for folder in (path, *path.parents):
+        try:
+            if folder.is_dir():
+                return int(os.pathconf(folder, "PC_NAME_MAX"))
+        except (OSError, ValueError, AttributeError):  # no pathconf (Windows), odd names
+            continue
+    return NAME_MAX
+
+
+def shown_path(path: str | os.PathLike[str], limit: int = 80) -> str:
+    """``path`` as a message prints it: control characters and stray bytes escaped, and a
+    very long one shortened in the middle (the start and the name at the end are what a person
+    recognises)."""
+    text = escape_text(os.fsdecode(path))
+    if len(text) <= limit:
+        return text
+    keep = (limit - 1) // 2
+    return f"{text[:keep]}…{text[-keep:]}"
+
+
+def check_path(path: str | os.PathLike[str], what: str = "") -> None:
+    """Refuse, as an `InputError` naming ``what`` and the path, a path no file system call can
+    take: a NUL in it, or a component longer than the file system allows (``File name too
+    long`` from the first probe otherwise, an OSError in the middle of whatever looked)."""
+    label = f"{what} " if what else ""
+    name = os.fsdecode(path)
+    if "\0" in name:
+        raise InputError(f"{label}{shown_path(name)}: a path cannot hold a NUL character")
+    p = Path(name)
+    limit = _name_max(p.absolute().parent)
+    for part in p.parts:
+        size = len(os.fsencode(part))
+        if size > limit:
+            raise InputError(f"{label}{shown_path(name)}: the name {shown_path(part, 40)!r} is "
+                             f"{size} bytes long; the file system takes at most {limit}")
+
+
+def path_error(exc: OSError, what: str = "") -> InputError:
+    """An OSError about a file (it names one) as the one-line `InputError` a user reads: the
+    path and what is wrong with it, with the limit where a name is too long."""
+    name = exc.filename if exc.filename is not None else "?"
+    label = f"{what} " if what else ""
+    if exc.errno == errno.ENAMETOOLONG:
+        try:
+            check_path(name, what)
+        except InputError as refused:
+            return refused
+    return InputError(f"{label}{shown_path(name)}: {exc.strerror or exc}")
 
 
 def write_atomic(path: str | Path, data: bytes) -> None:

@@ -12,6 +12,7 @@ from typing import NoReturn
 
 from rich.console import Console
 
+from .._io import path_error
 from ..asm.errors import ProgramError, VPError
 from . import asm, nv2a, run, scene, serve, tradeoff
 from .common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, UsageError
@@ -69,6 +70,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (OSError, ValueError):
             pass
         return EXIT_OK
+    except OSError as exc:
+        if exc.filename is None:
+            raise
+        # A path the command line gave that the system refuses where a command only looked
+        # at it (is it a folder? does it exist?): a name longer than the file system takes, a
+        # folder without search permission. One place for every command, as one line.
+        print(f"vpasm: error: {path_error(exc)}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ from rich.text import Text
 
 from .._io import json_text
 from ..asm.errors import InputError
+from ..asm.isa import OUTPUT_NAMES
 from ..sim.runtime import (
     attribute_index,
     check_memory,
@@ -157,8 +158,10 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
         raise InputError(f"--chunk {args.chunk}: a chunk is at least 1 vertex")
     if args.out and _is_folder(args.out):
         return _run_to_folder(args, out)
-    if args.chunk is not None or args.overwrite:
-        raise InputError("--chunk and --overwrite go with --out FOLDER (a run into .npy files)")
+    if args.chunk is not None:
+        raise InputError("--chunk can only go with --out FOLDER (a run into .npy files)")
+    if args.overwrite and not args.out:
+        raise InputError("--overwrite can only go with --out (an .npz archive or a folder)")
     if args.out:
         target = Path(args.out)
         if target.suffix != ".npz":
@@ -168,6 +171,7 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
             raise InputError(f"--out {args.out!r} is a folder")
         if not target.resolve().parent.is_dir():
             raise InputError(f"--out {args.out!r}: no such folder")
+        _refuse_replacing(args, [target])
     program = read_program(args.file)
     attributes = parse_attributes(args.attr)
     constants = parse_constants(args.constants, args.const)
@@ -242,6 +246,16 @@ def _run_options(args: argparse.Namespace) -> tuple[list[str] | None, dict[str, 
     return outputs, options
 
 
+def _refuse_replacing(args: argparse.Namespace, paths: list[Path]) -> None:
+    """The one rule of ``--out``, for an archive and a folder alike: what is already there is
+    replaced only with ``--overwrite``."""
+    taken = [str(p) for p in paths if p.exists() or p.is_symlink()]
+    if taken and not args.overwrite:
+        raise InputError(f"--out {args.out}: would replace {', '.join(taken)}; add "
+                         "--overwrite to replace "
+                         + ("it" if len(taken) == 1 else "them"))
+
+
 def _is_folder(name: str) -> bool:
     """Whether ``--out NAME`` means a folder of .npy files: an existing folder, a name ending
     in a separator, or a name without a suffix."""
@@ -309,6 +323,10 @@ def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
     attributes = parse_attributes(args.attr, mapped=True)
     constants = parse_constants(args.constants, args.const)
     outputs, options = _run_options(args)
+    # The files the run will write, named before it starts (run_to refuses them too, in the
+    # API's words): the outputs asked for, or every one the program writes.
+    written = prepare(program, None, None, outputs, args.numerics, 1).outputs
+    _refuse_replacing(args, [Path(args.out) / f"{OUTPUT_NAMES[o]}.npy" for o in written])
     columns = [TextColumn("{task.description}"), BarColumn(bar_width=20), _Count(),
                _Rate(), TimeRemainingColumn()]
     err = Console(stderr=True)
@@ -409,7 +427,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    "(a name without a suffix) of NAME.npy files written chunk by chunk, with "
                    ".npy attributes memory-mapped, in bounded memory")
     r.add_argument("--overwrite", action="store_true",
-                   help="replace existing NAME.npy files in the --out folder")
+                   help="replace what --out names if it is already there (the archive, or "
+                   "the folder's NAME.npy files); without it the run refuses")
     r.add_argument("--chunk", type=int, metavar="N",
                    help="vertices per chunk of a run into a folder (default: 64 MiB of data)")
     r.add_argument("--dask", metavar="ADDRESS|local",

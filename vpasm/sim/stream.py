@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from .._io import check_path
 from ..asm.errors import InputError
 from ..asm.isa import OUTPUT_NAMES
 from . import numerics as nm
@@ -44,6 +45,9 @@ class NpyFile:
     dtype: np.dtype[Any]
     shape: tuple[int, int]
     offset: int  # bytes of header before the data
+    #: A 1-D file: one vector, a current value (shape is then (1, k)), as a 1-D array is for
+    #: `vpasm.run`; a 2-D file is per-vertex data whatever its row count (1 or 0 included).
+    vector: bool = False
 
     @classmethod
     def open(cls, path: str | Path, what: str = "") -> NpyFile:
@@ -67,12 +71,13 @@ class NpyFile:
         if fortran and len(shape) > 1:
             raise InputError(f"{label}: {str(path)!r} is in Fortran order; save it in C order "
                              "(np.save(path, np.ascontiguousarray(a)))")
-        if len(shape) == 1:
+        vector = len(shape) == 1
+        if vector:
             shape = (1, shape[0])  # one vector: a current value
         if len(shape) != 2 or not 1 <= shape[1] <= 4:
             raise InputError(f"{label}: {str(path)!r} has shape {shape}; give (n, k) with "
                              "1 <= k <= 4")
-        return cls(p, dtype, (int(shape[0]), int(shape[1])), offset)
+        return cls(p, dtype, (int(shape[0]), int(shape[1])), offset, vector)
 
     @contextlib.contextmanager
     def rows(self, start: int, stop: int, write: bool = False) -> Iterator[np.ndarray]:
@@ -103,21 +108,22 @@ class NpyFile:
 
 def _per_vertex(attributes: Mapping[Any, Any]) -> tuple[dict[Any, Any], dict[Any, Any]]:
     """Split ``attributes`` into per-vertex sources (NpyFile or (n, k) arrays) and current
-    values."""
+    values, by `vpasm.run`'s rule: 2-D data is per vertex whatever its row count (one vertex,
+    or none), a 1-D vector a current value."""
     sources: dict[Any, Any] = {}
     fixed: dict[Any, Any] = {}
     for key, value in attributes.items():
         if isinstance(value, str | os.PathLike):
             value = NpyFile.open(value, f"v[{key}]")
         if isinstance(value, NpyFile):
-            if value.shape[0] > 1:
+            if not value.vector:
                 sources[key] = value
             else:
                 with value.rows(0, 1) as a:
                     fixed[key] = np.array(a[0])
             continue
         a = np.asarray(value) if not hasattr(value, "shape") else value
-        if getattr(a, "ndim", 0) == 2 and a.shape[0] > 1:
+        if getattr(a, "ndim", 0) == 2:
             sources[key] = a
         else:
             fixed[key] = value
@@ -133,11 +139,11 @@ def _check(program: Any, sources: Mapping[Any, Any], fixed: Mapping[Any, Any],
     if len(counts) > 1:
         raise InputError("per-vertex attributes disagree on the vertex count: " + ", ".join(
             f"v[{k}] has {v.shape[0]}" for k, v in sources.items()))
-    rows = counts.pop() if counts else (0 if n is None else n)
+    rows = counts.pop() if counts else (1 if n is None else n)  # run's default: one vertex
     if sources and n is not None and n != rows:
         raise InputError(f"n={n}, but the per-vertex attributes have {rows} vertices")
-    probe = {k: v[:1] if isinstance(v, np.ndarray) else np.zeros((1, v.shape[1]), v.dtype)
-             for k, v in sources.items()}
+    probe = {k: v[:1] if isinstance(v, np.ndarray) and len(v) else
+             np.zeros((1, v.shape[1]), v.dtype) for k, v in sources.items()}
     return prepare(program, {**probe, **fixed}, constants, outputs, numerics, 1,
                    dict(options)), rows
 
@@ -172,6 +178,7 @@ def run_to(folder: str | Path, program: ProgramLike,
     dask.distributed Client) the chunks run as tasks on its cluster, each reading its rows of
     the input files and writing its rows of the outputs (so the files must be on a file
     system the workers share). Returns {name: path}."""
+    check_path(folder, "run_to folder")
     prog = as_program(program)
     sources, fixed = _per_vertex(attributes or {})
     head, total = _check(prog, sources, fixed, constants, outputs, numerics, n, options)
@@ -203,7 +210,11 @@ def run_to(folder: str | Path, program: ProgramLike,
     try:
         files = {}
         for name, tmp in temps.items():
-            np.lib.format.open_memmap(tmp, mode="w+", dtype=dtype, shape=(total, 4)).flush()
+            if total:
+                np.lib.format.open_memmap(tmp, mode="w+", dtype=dtype, shape=(total, 4)).flush()
+            else:  # no vertices: nothing to map (a memory map cannot be empty)
+                with open(tmp, "wb") as f:  # (a file object: np.save adds no .npy suffix)
+                    np.save(f, np.empty((0, 4), dtype))
             files[name] = NpyFile.open(tmp)
         bounds = [(s, min(total, s + chunk)) for s in range(0, total, chunk)]
 

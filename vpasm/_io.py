@@ -66,7 +66,15 @@ def check_path(path: str | os.PathLike[str], what: str = "") -> None:
     take: a NUL in it, or a component longer than the file system allows (``File name too
     long`` from the first probe otherwise, an OSError in the middle of whatever looked)."""
     label = f"{what} " if what else ""
+    if not isinstance(path, str | os.PathLike):
+        raise InputError(f"{label or 'a path '}must be a str or a path, not "
+                         f"{type(path).__name__}")
     name = os.fsdecode(path)
+    try:
+        os.fsencode(name)
+    except UnicodeError:  # a lone surrogate: no bytes name it
+        raise InputError(f"{label}{shown_path(name)}: the name is not text the file system "
+                         "can hold (a lone surrogate)") from None
     if "\0" in name:
         raise InputError(f"{label}{shown_path(name)}: a path cannot hold a NUL character")
     p = Path(name)

@@ -18,14 +18,18 @@ transposed) matrix row by row into four consecutive program parameter registers 
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..asm.errors import InputError
+
 __all__ = [
     "NUM_PROGRAM_PARAMETERS",
     "TRANSFORMS",
+    "TransformError",
     "frustum",
     "look_at",
     "modelview_projection",
@@ -52,27 +56,53 @@ TRANSFORMS: Final = ("identity", "inverse", "transpose", "inverse_transpose")
 # --------------------------------------------------------------------------------------------
 
 
+class TransformError(InputError, ValueError, TypeError):
+    """A wrong argument to a matrix helper: the project's `InputError` (what the public API
+    raises), and still the ValueError or TypeError these functions raised before, so that a
+    caller catching those keeps working."""
+
+
+def _array(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    """``value`` as a float64 array; anything that is not numbers (None, 'abc', objects) is a
+    `TransformError` naming ``name``."""
+    if isinstance(value, str | bytes):
+        raise TransformError(f"{name} must be numbers, not the {type(value).__name__} "
+                             f"{value!r:.40}")
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise TransformError(f"{name} must be numbers, got {value!r:.60}") from None
+
+
 def _vec3(value: ArrayLike, name: str) -> NDArray[np.float64]:
-    arr = np.asarray(value, dtype=np.float64)
+    arr = _array(value, name)
     if arr.shape != (3,):
-        raise ValueError(f"{name} must be a 3-vector, got shape {arr.shape}")
+        raise TransformError(f"{name} must be a 3-vector, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+        raise TransformError(f"{name} must be finite, got {arr.tolist()}")
     return arr
 
 
-def _finite(name: str, *values: float) -> None:
+def _finite(name: str, *values: float) -> tuple[float, ...]:
+    """``values`` as finite floats (a number each: not None, a string or a bool)."""
+    out = []
     for v in values:
-        if not math.isfinite(v):
-            raise ValueError(f"{name} must be finite, got {v!r}")
+        if isinstance(v, bool | np.bool_) or not isinstance(v, numbers.Real):
+            raise TransformError(f"{name} must be numbers, got {v!r:.40} "
+                                 f"({type(v).__name__})")
+        f = float(v)
+        if not math.isfinite(f):
+            raise TransformError(f"{name} must be finite, got {v!r}")
+        out.append(f)
+    return tuple(out)
 
 
 def _mat4(value: ArrayLike, name: str = "matrix") -> Matrix:
-    arr = np.asarray(value, dtype=np.float64)
+    arr = _array(value, name)
     if arr.shape != (4, 4):
-        raise ValueError(f"{name} must be a 4x4 matrix, got shape {arr.shape}")
+        raise TransformError(f"{name} must be a 4x4 matrix, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must contain only finite values")
+        raise TransformError(f"{name} must contain only finite values")
     return arr
 
 
@@ -88,7 +118,7 @@ def look_at(eye: ArrayLike, center: ArrayLike, up: ArrayLike) -> Matrix:
     (projected to be orthogonal to the view direction) becomes ``+y``.  The result is a rigid
     motion (rotation then translation), so its inverse is cheap and its determinant is 1.
 
-    Raises ``ValueError`` when ``eye == center`` or ``up`` is parallel to the view direction.
+    Raises `TransformError` when ``eye == center`` or ``up`` is parallel to the view direction.
     """
     e = _vec3(eye, "eye")
     c = _vec3(center, "center")
@@ -96,12 +126,12 @@ def look_at(eye: ArrayLike, center: ArrayLike, up: ArrayLike) -> Matrix:
     forward = c - e
     flen = float(np.linalg.norm(forward))
     if flen == 0.0:
-        raise ValueError("look_at: eye and center coincide, the view direction is undefined")
+        raise TransformError("look_at: eye and center coincide, the view direction is undefined")
     f = forward / flen
     side = np.cross(f, u)
     slen = float(np.linalg.norm(side))
     if slen <= 1e-12 * max(float(np.linalg.norm(u)), 1e-300):
-        raise ValueError("look_at: up is zero or parallel to the view direction")
+        raise TransformError("look_at: up is zero or parallel to the view direction")
     s = side / slen
     true_up = np.cross(s, f)
     m = np.identity(4, dtype=np.float64)
@@ -119,14 +149,15 @@ def frustum(
 
     ``near`` and ``far`` are positive distances along ``-z``; the eye-space point
     ``(x, y, -near)`` with ``left <= x <= right``, ``bottom <= y <= top`` lands on the
-    ``z_ndc = -1`` face, points at depth ``far`` on ``z_ndc = +1``.  Raises ``ValueError`` for the
+    ``z_ndc = -1`` face, points at depth ``far`` on ``z_ndc = +1``.  Raises `TransformError` for the
     cases glFrustum rejects with INVALID_VALUE (non-positive near/far, empty ranges).
     """
-    _finite("frustum bounds", left, right, bottom, top, near, far)
+    left, right, bottom, top, near, far = _finite("frustum bounds", left, right, bottom, top,
+                                                  near, far)
     if near <= 0.0 or far <= 0.0:
-        raise ValueError(f"frustum: near and far must be > 0, got near={near}, far={far}")
+        raise TransformError(f"frustum: near and far must be > 0, got near={near}, far={far}")
     if left == right or bottom == top or near == far:
-        raise ValueError("frustum: left/right, bottom/top and near/far must differ")
+        raise TransformError("frustum: left/right, bottom/top and near/far must differ")
     m = np.zeros((4, 4), dtype=np.float64)
     m[0, 0] = 2.0 * near / (right - left)
     m[0, 2] = (right + left) / (right - left)
@@ -144,11 +175,12 @@ def perspective(fovy_degrees: float, aspect: float, near: float, far: float) -> 
     ``fovy_degrees`` is the full vertical field of view (0 < fovy < 180), ``aspect`` is
     width / height.  Same depth mapping as :func:`frustum` (near -> -1, far -> +1).
     """
-    _finite("perspective arguments", fovy_degrees, aspect, near, far)
+    fovy_degrees, aspect, near, far = _finite("perspective arguments", fovy_degrees, aspect,
+                                              near, far)
     if not 0.0 < fovy_degrees < 180.0:
-        raise ValueError(f"perspective: fovy must be in (0, 180) degrees, got {fovy_degrees}")
+        raise TransformError(f"perspective: fovy must be in (0, 180) degrees, got {fovy_degrees}")
     if aspect <= 0.0:
-        raise ValueError(f"perspective: aspect must be > 0, got {aspect}")
+        raise TransformError(f"perspective: aspect must be > 0, got {aspect}")
     top = near * math.tan(math.radians(fovy_degrees) / 2.0)
     right = top * aspect
     return frustum(-right, right, -top, top, near, far)
@@ -161,9 +193,10 @@ def ortho(left: float, right: float, bottom: float, top: float, near: float, far
     ``[-1, 1]`` (near -> ``z_ndc = -1``).  ``near``/``far`` may be negative, but each pair must
     differ.
     """
-    _finite("ortho bounds", left, right, bottom, top, near, far)
+    left, right, bottom, top, near, far = _finite("ortho bounds", left, right, bottom, top,
+                                                  near, far)
     if left == right or bottom == top or near == far:
-        raise ValueError("ortho: left/right, bottom/top and near/far must differ")
+        raise TransformError("ortho: left/right, bottom/top and near/far must differ")
     m = np.identity(4, dtype=np.float64)
     m[0, 0] = 2.0 / (right - left)
     m[1, 1] = 2.0 / (top - bottom)
@@ -183,12 +216,12 @@ def _xyz(
     x: float | ArrayLike, y: float | None, z: float | None, name: str, uniform: bool
 ) -> NDArray[np.float64]:
     if y is None and z is None:
-        arr = np.asarray(x, dtype=np.float64)
+        arr = _array(x, name)
         if arr.ndim == 0 and uniform:
             arr = np.full(3, float(arr))
         return _vec3(arr, name)
     if y is None or z is None:
-        raise ValueError(f"{name}: give either one 3-vector or all three of x, y, z")
+        raise TransformError(f"{name}: give either one 3-vector or all three of x, y, z")
     return _vec3([x, y, z], name)
 
 
@@ -212,13 +245,13 @@ def scale(x: float | ArrayLike, y: float | None = None, z: float | None = None) 
 def rotate(angle_degrees: float, axis: ArrayLike) -> Matrix:
     """The glRotate matrix: ``angle_degrees`` counter-clockwise about ``axis`` (right-hand rule).
 
-    ``axis`` is normalised first; a zero axis raises ``ValueError``.
+    ``axis`` is normalised first; a zero axis raises `TransformError`.
     """
-    _finite("rotate angle", angle_degrees)
+    (angle_degrees,) = _finite("rotate angle", angle_degrees)
     a = _vec3(axis, "axis")
     alen = float(np.linalg.norm(a))
     if alen == 0.0:
-        raise ValueError("rotate: axis must be non-zero")
+        raise TransformError("rotate: axis must be non-zero")
     x, y, z = a / alen
     theta = math.radians(angle_degrees)
     c, s = math.cos(theta), math.sin(theta)
@@ -269,20 +302,21 @@ _TRANSFORM_ALIASES: Final = {
 
 def _transform_name(transform: str) -> str:
     if not isinstance(transform, str):
-        raise TypeError(f"transform must be a string, got {type(transform).__name__}")
+        raise TransformError(f"transform must be a string, got {type(transform).__name__}")
     key = transform.strip().lower()
     key = key.removeprefix("gl_").removesuffix("_nv")
     try:
         return _TRANSFORM_ALIASES[key]
     except KeyError:
         choices = ", ".join(f"{t!r}/{t.upper()}_NV" for t in TRANSFORMS)
-        raise ValueError(f"unknown transform {transform!r}; expected one of {choices}") from None
+        raise TransformError(f"unknown transform {transform!r}; expected one of "
+                             f"{choices}") from None
 
 
 def _checked_inverse(m: Matrix) -> Matrix:
     cond = float(np.linalg.cond(m))
     if not math.isfinite(cond) or cond > 1.0 / np.finfo(np.float64).eps:
-        raise ValueError(
+        raise TransformError(
             f"track_matrix: the matrix is singular (condition number {cond:.3g}); "
             "INVERSE_NV / INVERSE_TRANSPOSE_NV need an invertible matrix"
         )
@@ -312,30 +346,31 @@ def track_matrix(
 
     ``constants``: the ``(96, 4)`` program parameter file, or ``None`` for all zeros; it is never
     modified.  ``address``: a multiple of four with ``address + 3 <= 95`` (otherwise
-    ``ValueError``, the spec's INVALID_VALUE).  ``matrix``: the 4x4 matrix value itself (column
+    `TransformError`, the spec's INVALID_VALUE).  ``matrix``: the 4x4 matrix value itself (column
     vector convention, ``m[row, col]``).  ``transform``: ``"identity"``, ``"inverse"``,
     ``"transpose"`` or ``"inverse_transpose"``, or the GL enum names ``IDENTITY_NV`` ...
     ``INVERSE_TRANSPOSE_NV`` (case-insensitive, optional ``GL_`` prefix).  Requesting an inverse
-    of a singular matrix raises ``ValueError``.
+    of a singular matrix raises `TransformError`.
 
     The arithmetic is done in float64 and rounded once to the float32 registers.
     """
     if isinstance(address, bool) or not isinstance(address, (int, np.integer)):
-        raise TypeError(f"track_matrix: address must be an integer, got {address!r}")
+        raise TransformError(f"track_matrix: address must be an integer, got {address!r}")
     address = int(address)
     if address % 4 != 0:
-        raise ValueError(f"track_matrix: address {address} is not a multiple of 4 (INVALID_VALUE)")
+        raise TransformError(f"track_matrix: address {address} is not a multiple of 4 "
+                             "(INVALID_VALUE)")
     if address < 0 or address + 3 > NUM_PROGRAM_PARAMETERS - 1:
-        raise ValueError(
+        raise TransformError(
             f"track_matrix: registers c[{address}]..c[{address + 3}] are outside "
             f"c[0]..c[{NUM_PROGRAM_PARAMETERS - 1}] (INVALID_VALUE)"
         )
     if constants is None:
         out = np.zeros((NUM_PROGRAM_PARAMETERS, 4), dtype=np.float32)
     else:
-        src = np.asarray(constants)
+        src = _array(constants, "track_matrix: constants")
         if src.shape != (NUM_PROGRAM_PARAMETERS, 4):
-            raise ValueError(
+            raise TransformError(
                 f"track_matrix: constants must have shape ({NUM_PROGRAM_PARAMETERS}, 4), "
                 f"got {src.shape}"
             )

@@ -29,7 +29,7 @@ from .._io import check_path
 from ..asm.errors import InputError
 from ..asm.isa import OUTPUT_NAMES
 from . import numerics as nm
-from .runtime import ProgramLike, as_program, prepare, run
+from .runtime import ProgramLike, as_program, prepare, run, vertex_count
 
 #: Bytes of input and output a chunk holds at once (rows per chunk follow from the widths):
 #: large enough that per-run costs vanish, small enough to sit beside anything.
@@ -112,6 +112,9 @@ def _per_vertex(attributes: Mapping[Any, Any]) -> tuple[dict[Any, Any], dict[Any
     or none), a 1-D vector a current value."""
     sources: dict[Any, Any] = {}
     fixed: dict[Any, Any] = {}
+    if not isinstance(attributes, Mapping):
+        raise InputError(f"attributes: expected a mapping {{register: values}}, not "
+                         f"{type(attributes).__name__}")
     for key, value in attributes.items():
         if isinstance(value, str | os.PathLike):
             value = NpyFile.open(value, f"v[{key}]")
@@ -135,6 +138,8 @@ def _check(program: Any, sources: Mapping[Any, Any], fixed: Mapping[Any, Any],
            options: Mapping[str, object]) -> tuple[Any, int]:
     """Everything but the per-vertex data, checked before anything runs (the data itself is
     checked chunk by chunk): the `RunInputs` of a one-vertex probe, and the vertex count."""
+    if n is not None:
+        n = vertex_count(n)
     counts = {v.shape[0] for v in sources.values()}
     if len(counts) > 1:
         raise InputError("per-vertex attributes disagree on the vertex count: " + ", ".join(
@@ -180,7 +185,7 @@ def run_to(folder: str | Path, program: ProgramLike,
     system the workers share). Returns {name: path}."""
     check_path(folder, "run_to folder")
     prog = as_program(program)
-    sources, fixed = _per_vertex(attributes or {})
+    sources, fixed = _per_vertex({} if attributes is None else attributes)
     head, total = _check(prog, sources, fixed, constants, outputs, numerics, n, options)
     names = [OUTPUT_NAMES[o] for o in head.outputs]
     dtype = nm.get(head.numerics).dtype

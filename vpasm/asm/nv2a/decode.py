@@ -212,6 +212,12 @@ def decode(microcode: Listing | Sequence[Sequence[int]], *, version: Version | s
         except ValueError:
             raise InputError(f"unknown program kind {version!r}; it is one of "
                              + ", ".join(v.value for v in Version)) from None
+    elif version is not None and not isinstance(version, Version):
+        raise InputError(f"version: a program kind ('!!VP1.1', 'VP1.0' or a vpasm.Version), "
+                         f"not {type(version).__name__} {version!r:.40}")
+    if attributes is not None and not isinstance(attributes, str):
+        raise InputError(f"attributes: the name of an attribute map, not "
+                         f"{type(attributes).__name__}")
     attributes = attributes or lst.attributes or DEFAULT_ATTRIBUTES
     ctx = _Context({hw: n for n, hw in attribute_map(attributes).items()}, attributes)
     diags: list[Diagnostic] = []

@@ -17,7 +17,7 @@ from ..errors import Diagnostic, InputError, ProgramError, escape_text
 from ..ir import Span
 from ..isa import Version
 from ..printer import format_instruction
-from ..text import Positions, source_text
+from ..text import BAD_SURROGATE, Positions, source_text
 from .encode import Microcode, Words
 from .layout import ATTRIBUTE_MAPS, CONSTANT_BASE, MAX_SLOTS, WORDS
 
@@ -31,10 +31,12 @@ def format_for(path: str, given: str | None = None) -> str:
     """The format to use for ``path``: ``given``, else .bin and .hex by their extension, else
     the C include."""
     if given is not None:
-        if given not in FORMATS:
+        if not isinstance(given, str) or given not in FORMATS:
             raise InputError(f"unknown microcode format {given!r}; choose "
                              + ", ".join(FORMATS))
         return given
+    if not isinstance(path, str):
+        raise InputError(f"a microcode file's name is a str, not {type(path).__name__}")
     lower = path.lower()
     return next((f for ext, f in _EXTENSIONS.items() if lower.endswith(ext)), "c")
 
@@ -47,6 +49,9 @@ def _slot_comment(mc: Microcode, k: int) -> str:
 
 def write(mc: Microcode, fmt: str = "c") -> bytes:
     """The file contents of ``mc`` in format ``fmt``."""
+    if not isinstance(mc, Microcode):
+        raise InputError(f"write() takes the Microcode that encode() returns, not "
+                         f"{type(mc).__name__}")
     fmt = format_for("", fmt)
     if fmt == "bin":
         return b"".join(w.to_bytes(4, "little") for slot in mc.words for w in slot)
@@ -176,9 +181,12 @@ def read(data: bytes | bytearray | memoryview | str, fmt: str = "c",
          filename: str = "<microcode>") -> Listing:
     """The words of a microcode file's contents ``data`` in format ``fmt``."""
     fmt = format_for("", fmt)
+    if not isinstance(filename, str):
+        raise InputError(f"filename must be a str, not {type(filename).__name__}")
     if fmt == "bin":
-        if isinstance(data, str):
-            raise InputError("binary microcode is bytes, not str")
+        if not isinstance(data, bytes | bytearray | memoryview):
+            raise InputError(f"binary microcode is bytes (bytes, bytearray or memoryview), not "
+                             f"{type(data).__name__}")
         raw = bytes(data)
         if len(raw) % (4 * WORDS):
             raise ProgramError([Diagnostic(
@@ -194,6 +202,14 @@ def read(data: bytes | bytearray | memoryview | str, fmt: str = "c",
         end = Span(len(raw), len(words) + 1, 1, len(raw))
         return Listing(words, spans, end, filename=filename)  # type: ignore[arg-type]
     text = source_text(data)
+    bad = BAD_SURROGATE.search(text)
+    if bad:  # the parser's rule: past a lone surrogate the text has no byte offsets
+        pos = Positions(text[:bad.start()])
+        line, column = pos.line_column(bad.start())
+        raise ProgramError([Diagnostic(
+            "bad-character", f"U+{ord(bad.group()):04X} is a lone surrogate, not a character: "
+            "microcode text must be encodable as UTF-8", line, column, pos.length)], "",
+            filename)
     reader = _Reader(text, filename)
     values, places = reader.read(c_syntax=fmt == "c")
     if len(values) % WORDS:

@@ -122,11 +122,14 @@ def parse_attributes(items: list[str] | None, mapped: bool = False) -> dict[int,
     return out
 
 
-def parse_constants(table: str | None, items: list[str] | None) -> np.ndarray:
+def parse_constants(table: str | None, items: list[str] | None,
+                    base: np.ndarray | None = None) -> np.ndarray:
     """The (96, 4) program parameters: ``--constants FILE.npy`` (all 96 rows, the API's
-    rule), then each ``--const c[N]=x,y,z,w`` over it. NaN and ±Inf are taken, like the API
-    takes them (spec/ISA.md §11)."""
-    consts = np.zeros((96, 4))
+    rule), then each ``--const c[N]=x,y,z,w`` over it. Without ``--constants`` the table
+    starts as ``base`` (the random draw of a command that measures over random inputs), else
+    zeros as in the API (§2.14.1.2). NaN and ±Inf are taken, like the API takes them
+    (spec/ISA.md §11)."""
+    consts = np.zeros((96, 4)) if base is None else np.array(base, dtype=np.float64)
     if table:
         consts = constants_array(load_array(table, "--constants"), f"--constants {table}")
     for item in items or []:
@@ -137,8 +140,25 @@ def parse_constants(table: str | None, items: list[str] | None) -> np.ndarray:
         if index > 95:
             raise InputError(f"--const {item!r}: program parameters are c[0] to c[95]")
         values = _numbers(m.group(3), f"--const c[{index}]")
+        # The whole row, as the API's {index: values} gives it: the components not written
+        # are 0, not what the table held there.
+        consts[index] = 0.0
         consts[index, : len(values)] = values
     return consts
+
+
+def constants_said(table: str | None, items: list[str] | None, rest: str) -> str:
+    """The line a command that draws random constants prints to say where its constants came
+    from: all from ``--constants``, or the ``--const`` rows and ``rest`` for the others."""
+    if table:
+        given = f" then {len(items)} --const row{'s' if len(items) != 1 else ''}" if items else ""
+        return f"constants: {table}{given}"
+    rows = sorted({int(m.group(1) or m.group(2)) for m in map(_CONST.match, items or []) if m})
+    if not rows:
+        return f"constants: {rest} (--constants FILE.npy or --const c[N]=... fixes them)"
+    named = ", ".join(f"c[{r}]" for r in rows)
+    return (f"constants: {named} from --const, the other {96 - len(rows)} {rest} "
+            "(--constants FILE.npy fixes them all)")
 
 
 def _column_stats(a: np.ndarray) -> tuple[list[Any], list[Any]]:
@@ -466,8 +486,14 @@ def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
     # Only what is given is fixed: without --attr the attributes are random (--vertices of
     # them) even when --const or --constants fix the parameters.
     attributes = parse_attributes(args.attr) if args.attr else None
-    constants = (parse_constants(args.constants, args.const)
-                 if args.const or args.constants else None)
+    # --const sets its rows over the random draw the check makes without it (the same seed),
+    # never over zeros; --constants fixes the whole table.
+    constants = None
+    if args.const or args.constants:
+        from ..verify.crosscheck import random_inputs
+
+        drawn = random_inputs(program, args.vertices, args.seed, args.extremes)[1]
+        constants = parse_constants(args.constants, args.const, base=drawn)
     report = crosscheck(program, attributes, constants, n=args.vertices, seed=args.seed,
                         extremes=args.extremes, name=args.file)
     if args.json:
@@ -493,6 +519,9 @@ def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
                 out.print("  its inputs: " + "; ".join(
                     f"{k} = ({', '.join(f'{x:.9g}' for x in v)})"
                     for k, v in side.inputs.items()))
+    out.print(constants_said(args.constants, args.const,
+                             f"random (seed {args.seed}{', extremes' if args.extremes else ''})"),
+              markup=False)
     out.print("[green]within tolerance[/green]" if report.ok else "[red]beyond tolerance[/red]")
     return 0 if report.ok else 1
 

@@ -14,26 +14,39 @@ from rich.table import Table
 from .._io import write_atomic
 from ..asm.errors import InputError
 from .common import EXIT_FAIL, EXIT_OK, print_table, read_program
-from .run import parse_attributes, parse_constants
+from .run import constants_said, parse_attributes, parse_constants
+
+#: Random vertices the errors of a program are measured on, without --attr or --sample.
+DEFAULT_SAMPLE = 4096
 
 
 def _workload(args: argparse.Namespace) -> Any:
     from ..scene.files import SCENES
     from ..verify import tradeoff as tr
+    from ..verify.crosscheck import random_inputs
     from .scene import load_scene_arg
 
     outputs = [o.strip() for part in args.outputs or [] for o in part.split(",") if o.strip()]
     target = args.target
     builtin = not Path(target).exists() and (SCENES / f"{target}.toml").is_file()
     if target.endswith(".toml") or builtin:
-        if args.attr or args.const or args.constants:
-            raise InputError("--attr/--const/--constants go with a program; a scene has its own")
+        if args.attr or args.const or args.constants or args.sample is not None:
+            raise InputError("--attr/--const/--constants/--sample go with a program; a scene "
+                             "has its own inputs")
         return tr.scene_workload(load_scene_arg(target), outputs or None)
     program = read_program(target)
-    return tr.program_workload(program, target, parse_attributes(args.attr),
-                               parse_constants(args.constants, args.const)
-                               if args.const or args.constants else None,
-                               outputs or None, args.sample)
+    if args.attr and args.sample is not None:
+        raise InputError("--sample draws random vertices; with --attr the errors are measured "
+                         "over the vertices given")
+    sample = DEFAULT_SAMPLE if args.sample is None else args.sample
+    # Constants the user does not give stay random (the draw the run without --const makes,
+    # seed 0), with --attr too; only --constants fixes every row.
+    drawn = random_inputs(program, sample, 0, extremes=False)[1]
+    constants = parse_constants(args.constants, args.const, base=drawn)
+    args.constants_said = constants_said(args.constants, args.const,
+                                         "random (normal, scale 2, seed 0)")
+    return tr.program_workload(program, target, parse_attributes(args.attr), constants,
+                               outputs or None, sample)
 
 
 def cmd_tradeoff(args: argparse.Namespace, out: Console) -> int:
@@ -70,6 +83,8 @@ def cmd_tradeoff(args: argparse.Namespace, out: Console) -> int:
     for row, r in zip(tr.table_rows(report), report.rows, strict=True):
         table.add_row(*row, style=None if r.inside else "red")
     print_table(out, table)
+    if getattr(args, "constants_said", None):
+        out.print(args.constants_said, markup=False)
     q = report.requirement
     if q is not None:
         out.print(f"requested outputs need {q.instructions}/{q.instructions_total} instructions,"
@@ -105,8 +120,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="a scene (.toml, or a built-in name such as 'lecture') or a program")
     t.add_argument("--vertices", type=int, metavar="N",
                    help="vertices per timed run (the inputs tiled; default 262144)")
-    t.add_argument("--sample", type=int, default=4096, metavar="N",
-                   help="random vertices to measure errors on, for a program without --attr")
+    t.add_argument("--sample", type=int, metavar="N",
+                   help=f"random vertices to measure errors on, for a program without --attr "
+                   f"(default {DEFAULT_SAMPLE})")
     t.add_argument("--runs", type=int, default=5, metavar="K", help="timed runs per row")
     t.add_argument("--threads", type=int, metavar="T",
                    help="the multi-threaded rows' threads (default: every usable CPU)")

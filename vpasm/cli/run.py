@@ -176,8 +176,11 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
 
     if args.chunk is not None and args.chunk < 1:
         raise InputError(f"--chunk {args.chunk}: a chunk is at least 1 vertex")
+    program = read_program(args.file)
+    if program.is_state_program:
+        return _run_state(args, out, program)
     if args.out and _is_folder(args.out):
-        return _run_to_folder(args, out)
+        return _run_to_folder(args, out, program)
     if args.chunk is not None:
         raise InputError("--chunk can only go with --out FOLDER (a run into .npy files)")
     if args.overwrite and not args.out:
@@ -192,7 +195,6 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
         if not target.resolve().parent.is_dir():
             raise InputError(f"--out {args.out!r}: no such folder")
         _refuse_replacing(args, [target])
-    program = read_program(args.file)
     attributes = parse_attributes(args.attr)
     constants = parse_constants(args.constants, args.const)
     outputs, options = _run_options(args)
@@ -252,6 +254,84 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
         if report is not None:
             out.print(report.summary())
     return 1 if report is not None and not report.ok else 0
+
+
+#: The ``vpasm run`` options that shape a run over vertices; a state program runs once.
+_VERTEX_ONLY = (("outputs", "--outputs"), ("vertices", "--vertices"), ("threads", "--threads"),
+                ("jit", "--jit"), ("check_finite", "--check-finite"), ("dask", "--dask"),
+                ("chunk", "--chunk"))
+
+
+def _state_v0(items: list[str] | None) -> Any:
+    """v[0] of a state program's run from ``--attr v[0]=x,y,z,w`` (the one attribute it can
+    read, §2.14.4); (0, 0, 0, 1) when not given."""
+    attributes = parse_attributes(items)
+    for index, value in attributes.items():
+        if index != 0:
+            raise InputError(f"--attr v[{index}]: a vertex state program reads only v[0]")
+        if np.ndim(value) != 1:
+            raise InputError("--attr v[0]: a state program runs once; give one vector "
+                             "x,y,z,w, not per-vertex data")
+    return attributes.get(0, (0.0, 0.0, 0.0, 1.0))
+
+
+def _run_state(args: argparse.Namespace, out: Console, program: Any) -> int:
+    """``vpasm run STATE.vp``: run a vertex state program once (§2.14.4 ExecuteProgramNV) and
+    print the program parameters it writes, before and after; ``--out FILE.npy`` writes the
+    new (96, 4) table."""
+    from .._io import write_atomic
+    from ..asm.analysis import usage
+    from ..sim.runtime import run_state_program
+
+    given = [flag for name, flag in _VERTEX_ONLY if getattr(args, name, None)]
+    if args.backend != "simd":
+        given.append("--backend")
+    if given:
+        raise InputError(f"{', '.join(given)}: a vertex state program runs once over c[], "
+                         "not over vertices")
+    if args.out and Path(args.out).suffix != ".npy":
+        raise InputError(f"--out {args.out!r}: a state program's result is the (96, 4) table "
+                         "of program parameters; name it *.npy")
+    if args.out:
+        _refuse_replacing(args, [Path(args.out)])
+    v0 = _state_v0(args.attr)
+    before = parse_constants(args.constants, args.const)
+    after = run_state_program(program, before, v0, args.numerics)
+    written = sorted(usage(program).params_written)
+    if args.out:
+        buf = io.BytesIO()
+        np.save(buf, np.asarray(after))
+        write_atomic(args.out, buf.getvalue())
+    if args.json:
+        print(json_text({"state_program": True, "numerics": args.numerics,
+                         "v0": np.asarray(v0, dtype=np.float64).tolist(),
+                         "written": {f"c[{i}]": {"before": before[i], "after": after[i]}
+                                     for i in written},
+                         "constants": after}))
+        return 0
+    table = Table(title=f"{args.file}: state program, numerics {args.numerics}; the program "
+                        "parameters it writes")
+
+    def fmt(v: Any) -> str:
+        return " ".join(f"{float(x):.9g}" for x in v)
+
+    for col in ("register", "before (x y z w)", "after (x y z w)"):
+        table.add_column(col)
+    for i in written:
+        table.add_row(f"c[{i}]", fmt(before[i]), fmt(after[i]))
+    print_table(out, table)
+    if args.out:
+        out.print(f"wrote {args.out} (all 96 program parameters after the run)", markup=False)
+    return 0
+
+
+def refuse_state_program(program: Any, command: str) -> None:
+    """tradeoff and crosscheck measure runs over many vertices: say what to do with a state
+    program instead of the API's advice."""
+    if program.is_state_program:
+        raise InputError(f"{command} measures vertex programs over many vertices; a vertex "
+                         "state program (!!VSP1.0) runs once: 'vpasm run STATE.vp --const "
+                         "c[N]=...' prints the c[] it writes, 'vpasm trace STATE.vp' each step")
 
 
 def _run_options(args: argparse.Namespace) -> tuple[list[str] | None, dict[str, Any]]:
@@ -334,12 +414,11 @@ class _PipedProgress:
               f"{rate_text(rate)}", file=sys.stderr, flush=True)
 
 
-def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
+def _run_to_folder(args: argparse.Namespace, out: Console, program: Any) -> int:
     from ..sim.stream import NpyFile, run_to
 
     if args.check_finite:
         raise InputError("--check-finite runs in memory; it does not go with --out FOLDER")
-    program = read_program(args.file)
     attributes = parse_attributes(args.attr, mapped=True)
     constants = parse_constants(args.constants, args.const)
     outputs, options = _run_options(args)
@@ -382,6 +461,16 @@ def _run_to_folder(args: argparse.Namespace, out: Console) -> int:
 
 def cmd_trace(args: argparse.Namespace, out: Console) -> int:
     program = read_program(args.file)
+    if program.is_state_program:
+        from ..sim.tracing import trace_state_program
+
+        if args.slice:
+            raise InputError("--slice follows outputs; a state program writes program "
+                             "parameters, and every line it runs feeds them")
+
+        steps = trace_state_program(program, parse_constants(args.constants, args.const),
+                                    _state_v0(args.attr), args.numerics)
+        return _print_trace(args, out, program, steps, "its one run (a state program)")
     attributes = parse_attributes(args.attr)
     for k, v in list(attributes.items()):
         if np.ndim(v) == 2:  # per-vertex data: pick the vertex asked for
@@ -390,13 +479,20 @@ def cmd_trace(args: argparse.Namespace, out: Console) -> int:
             attributes[k] = np.asarray(v[args.vertex])
     constants = parse_constants(args.constants, args.const)
     steps = trace(program, attributes, constants, args.numerics)
+    return _print_trace(args, out, program, steps, f"vertex {args.vertex}")
+
+
+def _print_trace(args: argparse.Namespace, out: Console, program: Any, steps: list[Any],
+                 which: str) -> int:
+    """The trace table (or --json) of ``steps``; ``which`` names the vertex traced."""
     feeds = _contributing(program, args.slice)
     if args.json:
         print(json_text([{**s.as_dict(), "contributes": m} for s, m in zip(steps, feeds,
                                                                            strict=True)]))
         return 0
-    what = ", ".join(args.slice) if args.slice else "the outputs it writes"
-    table = Table(title=f"{args.file} (numerics {args.numerics}; * = feeds {what})")
+    what = (", ".join(args.slice) if args.slice else
+            "the c[] it writes" if program.is_state_program else "the outputs it writes")
+    table = Table(title=f"{args.file}, {which} (numerics {args.numerics}; * = feeds {what})")
     for col in ("", "line", "instruction", "operands (after swizzle, negation)", "result",
                 "mask", "changed"):
         table.add_column(col, overflow="fold")
@@ -483,6 +579,7 @@ def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
     from ..verify.crosscheck import crosscheck
 
     program = read_program(args.file)
+    refuse_state_program(program, "crosscheck")
     # Only what is given is fixed: without --attr the attributes are random (--vertices of
     # them) even when --const or --constants fix the parameters.
     attributes = parse_attributes(args.attr) if args.attr else None

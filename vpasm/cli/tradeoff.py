@@ -14,7 +14,7 @@ from rich.table import Table
 from .._io import write_atomic
 from ..asm.errors import InputError
 from .common import EXIT_FAIL, EXIT_OK, print_table, read_program
-from .run import constants_said, parse_attributes, parse_constants
+from .run import constants_said, parse_attributes, parse_constants, refuse_state_program
 
 #: Random vertices the errors of a program are measured on, without --attr or --sample.
 DEFAULT_SAMPLE = 4096
@@ -35,6 +35,7 @@ def _workload(args: argparse.Namespace) -> Any:
                              "has its own inputs")
         return tr.scene_workload(load_scene_arg(target), outputs or None)
     program = read_program(target)
+    refuse_state_program(program, "tradeoff")
     if args.attr and args.sample is not None:
         raise InputError("--sample draws random vertices; with --attr the errors are measured "
                          "over the vertices given")

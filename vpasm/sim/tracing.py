@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..asm.analysis import live_masks
+from ..asm.errors import InputError
 from ..asm.ir import RegFile
 from ..asm.isa import OUTPUT_NAMES
 from ..asm.printer import format_instruction
@@ -66,6 +67,26 @@ def trace(program: ProgramLike, attributes: Mapping[int | str, Any] | None = Non
     """Run one vertex (each attribute a single vector) and record every instruction."""
     inputs = prepare(program, attributes, constants, None, numerics, n=1)
     return _trace_inputs(inputs.program, inputs.attributes, inputs.constants, numerics)
+
+
+def trace_state_program(program: ProgramLike, constants: Any = None,
+                        v0: Any = (0.0, 0.0, 0.0, 1.0), numerics: str = "spec"
+                        ) -> list[TraceStep]:
+    """`trace` for a vertex state program (!!VSP1.0): its one run (§2.14.4, v[0] = ``v0``),
+    instruction by instruction; the c[] it writes are in each step's ``changed``."""
+    from .runtime import as_program, constants_array, fill_attribute, policy_of
+
+    prog = as_program(program)
+    if not prog.is_state_program:
+        raise InputError("trace_state_program() traces vertex state programs (!!VSP1.0); "
+                         f"this is a {prog.version.value} program: use trace()")
+    policy = policy_of(numerics)
+    v = fill_attribute(v0, "v[0]")
+    if v.shape[0] != 1 or np.ndim(v0) != 1:
+        raise InputError("v0 is one vector of 1 to 4 values")
+    with np.errstate(over="ignore"):  # out-of-range values were refused: none overflows here
+        table = policy.condition(constants_array(constants))
+    return _trace_inputs(prog, {0: v}, np.ascontiguousarray(table), policy.name)
 
 
 def _same(a: Vector | int, b: Vector | int) -> bool:

@@ -63,7 +63,7 @@ ARGPARSE = [
     (["check"], "the following arguments are required: FILE"),
     (["check", "--bogus", "ok.vp"], "unrecognized arguments: --bogus"),
     (["fmt"], "the following arguments are required: FILE"),
-    (["fmt", "ok.vp", "messy.vp"], "unrecognized arguments: messy.vp"),
+    # fmt takes several files since issue 27 item 15 (test_hardening2_builtins.py).
     (["fmt", "--check", "-i", "messy.vp"], "not allowed with argument"),
     (["info"], "the following arguments are required: FILE"),
     (["info", "--outputs"], "expected one argument"),

@@ -101,6 +101,18 @@ def cmd_fmt(args: argparse.Namespace, out: Console) -> int:
     return EXIT_OK
 
 
+def cmd_fmt_files(args: argparse.Namespace, out: Console) -> int:
+    """``fmt`` over every FILE given, as ``check`` takes many: with --check or -i each file on
+    its own (exit 1 if any is not canonical or not valid); printing takes one program."""
+    files = list(args.file)
+    if len(files) > 1 and not (args.check or args.in_place):
+        raise UsageError("fmt prints one program; give --check or -i to format several files")
+    status = EXIT_OK
+    for name in files:
+        status = max(status, cmd_fmt(argparse.Namespace(**{**vars(args), "file": name}), out))
+    return status
+
+
 def cmd_info(args: argparse.Namespace, out: Console) -> int:
     wanted = _output_indices(args.outputs) if args.outputs else None
     _, program = _load(args.file)
@@ -185,13 +197,14 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     c.add_argument("-q", "--quiet", action="store_true", help="say nothing for valid files")
     c.set_defaults(func=cmd_check)
     f = sub.add_parser("fmt", help="print a program in canonical form")
-    f.add_argument("file", metavar="FILE", help="a .vp file, or - for standard input")
+    f.add_argument("file", nargs="+", metavar="FILE",
+                   help="a .vp file, or - for standard input (several with --check or -i)")
     g = f.add_mutually_exclusive_group()
     g.add_argument("--check", action="store_true",
                    help="change nothing; exit 1 (with a diff) if FILE is not canonical")
     g.add_argument("-i", "--in-place", action="store_true", help="rewrite FILE in place")
     f.add_argument("--strip-comments", action="store_true", help="drop comments")
-    f.set_defaults(func=cmd_fmt)
+    f.set_defaults(func=cmd_fmt_files)
     i = sub.add_parser("info", help="registers, constants, outputs and dead code of a program")
     i.add_argument("file", metavar="FILE", help="a .vp file, or - for standard input")
     i.add_argument("--outputs", action="append", metavar="NAMES",

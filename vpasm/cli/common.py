@@ -3,6 +3,7 @@ file. Its own module so that the command modules import it and not the entry poi
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -42,10 +43,71 @@ def read_source(path: str) -> str:
 
 
 def read_program(path: str) -> Any:
-    """The validated program in file ``path`` (``-``: standard input, as `read_source`)."""
+    """The validated program in file ``path`` (``-``: standard input, as `read_source`), or
+    the shipped program of that name (`builtin_program`) where no such file is here."""
     from .. import parse
 
-    return parse(read_source(path), path)
+    return parse(read_source(builtin_program(path) or path), path)
+
+
+def builtin_programs() -> dict[str, Path]:
+    """The programs that ship with vpasm, by name (``lecture_lighting``): programs/ of the
+    checkout, or the installed package's copy."""
+    from .._io import shipped
+
+    return {p.stem: p for p in sorted(shipped("programs").glob("*.vp"))}
+
+
+def builtin_scenes() -> dict[str, Path]:
+    """The example scenes that ship with vpasm, by name (``lecture``)."""
+    from ..scene.files import SCENES
+
+    return {p.stem: p for p in sorted(SCENES.glob("*.toml"))}
+
+
+def _builtin(name: str, table: dict[str, Path], suffix: str) -> str | None:
+    """The shipped file ``name`` stands for (``NAME`` or ``NAME`` + suffix, no folder), where
+    no file of that name is here; else None."""
+    if name == STDIN or Path(name).parent != Path(".") or Path(name).exists():
+        return None
+    found = table.get(name.removesuffix(suffix))
+    return str(found) if found is not None else None
+
+
+def builtin_program(name: str) -> str | None:
+    """The path of the shipped program ``name`` stands for (``lecture_lighting`` or
+    ``lecture_lighting.vp``) where no file of that name is here; else None."""
+    return _builtin(name, builtin_programs(), ".vp")
+
+
+def builtin_scene(name: str) -> str | None:
+    """The path of the shipped scene ``name`` stands for (``lecture``, ``lecture.toml``) where
+    no file of that name is here; else None."""
+    return _builtin(name, builtin_scenes(), ".toml")
+
+
+def description(path: Path) -> str:
+    """What a shipped program or scene is, in its own words: the first sentence of the
+    comment it starts with."""
+    words: list[str] = []
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        text = line.strip()
+        if text.startswith("!!"):
+            text = text.partition("#")[2] if "#" in text else ""
+        elif text.startswith(("#", "//")):
+            text = text.lstrip("#/")
+        elif words or text:
+            break
+        text = text.strip()
+        if not text:
+            if words:
+                break
+            continue
+        words.append(text)
+        if text.endswith((".", ":")):
+            break
+    first = re.split(r"(?<=[.)])\s+(?=[A-Z])", " ".join(words), maxsplit=1)[0]
+    return first.rstrip(":")
 
 
 def rate_text(per_second: float) -> str:

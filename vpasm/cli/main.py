@@ -14,7 +14,7 @@ from rich.console import Console
 
 from .._io import path_error
 from ..asm.errors import ProgramError, VPError
-from . import asm, nv2a, run, scene, serve, tradeoff
+from . import asm, builtins, nv2a, run, scene, serve, tradeoff
 from .common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, UsageError
 
 
@@ -39,7 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
                 "programs.")
     p.add_argument("--version", action="version", version=f"vpasm {version()}")
     sub = p.add_subparsers(dest="command", required=True)
-    for module in (asm, nv2a, run, scene, tradeoff, serve):
+    for module in (asm, nv2a, run, scene, tradeoff, serve, builtins):
         module.add_commands(sub)
     return p
 

@@ -14,6 +14,7 @@ import re
 import sys
 import time
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -176,27 +177,28 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
 
     if args.chunk is not None and args.chunk < 1:
         raise InputError(f"--chunk {args.chunk}: a chunk is at least 1 vertex")
-    program = read_program(args.file)
+    target = _scene_target(args)
+    program = target.program if target else read_program(args.file)
     if program.is_state_program:
         return _run_state(args, out, program)
     if args.out and _is_folder(args.out):
-        return _run_to_folder(args, out, program)
+        return _run_to_folder(args, out, program, target)
     if args.chunk is not None:
         raise InputError("--chunk can only go with --out FOLDER (a run into .npy files)")
     if args.overwrite and not args.out:
         raise InputError("--overwrite can only go with --out (an .npz archive or a folder)")
     if args.out:
-        target = Path(args.out)
-        if target.suffix != ".npz":
+        archive = Path(args.out)
+        if archive.suffix != ".npz":
             raise InputError(f"--out {args.out!r}: the output is an .npz archive or a folder "
                              "(a name without a suffix)")
-        if target.is_dir():
+        if archive.is_dir():
             raise InputError(f"--out {args.out!r} is a folder")
-        if not target.resolve().parent.is_dir():
+        if not archive.resolve().parent.is_dir():
             raise InputError(f"--out {args.out!r}: no such folder")
-        _refuse_replacing(args, [target])
-    attributes = parse_attributes(args.attr)
-    constants = parse_constants(args.constants, args.const)
+        _refuse_replacing(args, [Path(args.out)])
+    attributes = target.attributes if target else parse_attributes(args.attr)
+    constants = target.constants if target else parse_constants(args.constants, args.const)
     outputs, options = _run_options(args)
     # The run checks its own memory; the archive is built in memory and then written (two
     # more copies of the outputs): refuse before running what could not be written.
@@ -238,8 +240,8 @@ def cmd_run(args: argparse.Namespace, out: Console) -> int:
         print(json_text(doc))
     else:
         n = next(iter(results.values())).shape[0] if results else 0
-        table = Table(title=f"{args.file}: {n} vertices, numerics {args.numerics}, "
-                            f"backend {args.backend}")
+        table = Table(title=f"{target.label if target else args.file}: {n} vertices, "
+                            f"numerics {args.numerics}, backend {args.backend}")
         for col in ("output", "min (x y z w)", "max (x y z w)", "vertex 0"):
             table.add_column(col)
         def fmt(v: Any) -> str:
@@ -334,6 +336,42 @@ def refuse_state_program(program: Any, command: str) -> None:
                          "c[N]=...' prints the c[] it writes, 'vpasm trace STATE.vp' each step")
 
 
+@dataclass(frozen=True)
+class _SceneTarget:
+    """A scene named where a program goes (``vpasm run lecture``): its program over one of
+    its objects, with that object's mesh data and the constants the scene gives it."""
+
+    program: Any
+    attributes: dict[Any, Any]
+    constants: np.ndarray
+    label: str
+
+
+def _scene_target(args: argparse.Namespace) -> _SceneTarget | None:
+    """The scene ``args.file`` names (a .toml file, or a built-in scene's name where no such
+    file or built-in program is), or None for a program file."""
+    from .common import builtin_program, builtin_scene
+    from .scene import load_scene_arg
+
+    name = args.file
+    if not (name.endswith(".toml") or (builtin_scene(name) and not builtin_program(name))):
+        return None
+    if args.attr or args.const or args.constants:
+        raise InputError("--attr/--const/--constants go with a program; a scene gives its own "
+                         "inputs (its mesh and its layout's constants)")
+    scene = load_scene_arg(name)
+    k = getattr(args, "object", None) or 1
+    if not 1 <= k <= len(scene.objects):
+        raise InputError(f"--object {k}: {name} has {len(scene.objects)} object"
+                         f"{'s' if len(scene.objects) != 1 else ''} (1 to "
+                         f"{len(scene.objects)})")
+    obj = scene.objects[k - 1]
+    which = (f", object {k} of {len(scene.objects)} ({obj.name})" if len(scene.objects) > 1
+             else "")
+    return _SceneTarget(scene.program, scene.vertex_attributes(obj), scene.constants(obj),
+                        f"{name} (scene: {scene.program_name.rsplit('/', 1)[-1]}{which})")
+
+
 def _run_options(args: argparse.Namespace) -> tuple[list[str] | None, dict[str, Any]]:
     """The outputs asked for (``--outputs``, comma lists, repeatable) and the executor options
     (``--threads``, ``--jit``) of a ``vpasm run``."""
@@ -414,13 +452,14 @@ class _PipedProgress:
               f"{rate_text(rate)}", file=sys.stderr, flush=True)
 
 
-def _run_to_folder(args: argparse.Namespace, out: Console, program: Any) -> int:
+def _run_to_folder(args: argparse.Namespace, out: Console, program: Any,
+                   target: _SceneTarget | None = None) -> int:
     from ..sim.stream import NpyFile, run_to
 
     if args.check_finite:
         raise InputError("--check-finite runs in memory; it does not go with --out FOLDER")
-    attributes = parse_attributes(args.attr, mapped=True)
-    constants = parse_constants(args.constants, args.const)
+    attributes = target.attributes if target else parse_attributes(args.attr, mapped=True)
+    constants = target.constants if target else parse_constants(args.constants, args.const)
     outputs, options = _run_options(args)
     # The files the run will write, named before it starts (run_to refuses them too, in the
     # API's words): the outputs asked for, or every one the program writes.
@@ -460,7 +499,8 @@ def _run_to_folder(args: argparse.Namespace, out: Console, program: Any) -> int:
 
 
 def cmd_trace(args: argparse.Namespace, out: Console) -> int:
-    program = read_program(args.file)
+    target = _scene_target(args)
+    program = target.program if target else read_program(args.file)
     if program.is_state_program:
         from ..sim.tracing import trace_state_program
 
@@ -471,15 +511,21 @@ def cmd_trace(args: argparse.Namespace, out: Console) -> int:
         steps = trace_state_program(program, parse_constants(args.constants, args.const),
                                     _state_v0(args.attr), args.numerics)
         return _print_trace(args, out, program, steps, "its one run (a state program)")
-    attributes = parse_attributes(args.attr)
+    attributes = dict(target.attributes) if target else parse_attributes(args.attr)
+    per_vertex = False
     for k, v in list(attributes.items()):
         if np.ndim(v) == 2:  # per-vertex data: pick the vertex asked for
             if not 0 <= args.vertex < len(v):
                 raise InputError(f"--vertex {args.vertex}: v[{k}] has {len(v)} vertices")
             attributes[k] = np.asarray(v[args.vertex])
-    constants = parse_constants(args.constants, args.const)
+            per_vertex = True
+    constants = target.constants if target else parse_constants(args.constants, args.const)
     steps = trace(program, attributes, constants, args.numerics)
-    return _print_trace(args, out, program, steps, f"vertex {args.vertex}")
+    # Which vertex: its number where the data is per vertex, else the one the values give.
+    which = f"vertex {args.vertex}" if per_vertex else "the one vertex --attr gives"
+    if target:
+        which = f"{target.label}, {which}"
+    return _print_trace(args, out, program, steps, which)
 
 
 def _print_trace(args: argparse.Namespace, out: Console, program: Any, steps: list[Any],
@@ -526,15 +572,41 @@ def _contributing(program: Any, targets: list[str] | None) -> list[str]:
     return slice_masks(program, wanted)
 
 
+_FILE_HELP = ("a .vp program (- for standard input), a built-in program's name "
+              "(lecture_lighting; see vpasm list), or a scene (SCENE.toml, or a built-in "
+              "scene's name such as lecture): its program over its mesh and constants")
+_CONST_HELP = ("program parameter c[N] = x,y,z,w (1 to 4 numbers: the rest of the row is 0; "
+               "repeatable; over --constants if given)")
+
+
+def _inputs(p: argparse.ArgumentParser, json_help: str, const_rest: str,
+            numerics: bool = True) -> None:
+    """The arguments run, trace and crosscheck share: what to run and on what."""
+    from ..sim.numerics import NAMES
+
+    p.add_argument("file", metavar="FILE", help=_FILE_HELP)
+    p.add_argument("--attr", action="append", metavar="NAME=VALUE",
+                   help="v[NAME] (OPOS, NRML, 3, v[3]...) from FILE.npy ((n, k) per-vertex "
+                   "data; (k,) one value) or x,y,z,w (one value for every vertex); repeatable")
+    p.add_argument("--const", action="append", metavar="c[N]=x,y,z,w",
+                   help=f"{_CONST_HELP}; {const_rest}")
+    p.add_argument("--constants", metavar="FILE.npy",
+                   help="all 96 program parameters, a (96, 4) array")
+    p.add_argument("--object", type=int, metavar="K",
+                   help="with a scene of several objects: which one (1 = the first, default)")
+    if numerics:
+        p.add_argument("--numerics", choices=NAMES, default=NAMES[0],
+                       help=f"the arithmetic (default {NAMES[0]}): {', '.join(NAMES)}")
+    p.add_argument("--json", action="store_true", help=json_help)
+
+
 def add_commands(sub: argparse._SubParsersAction) -> None:
     def common(p: argparse.ArgumentParser) -> None:
-        p.add_argument("file", metavar="FILE")
-        p.add_argument("--attr", action="append", metavar="NAME=VALUE",
-                       help="v[NAME] from FILE.npy ((n, k) array) or x,y,z,w (one value)")
-        p.add_argument("--const", action="append", metavar="c[N]=x,y,z,w")
-        p.add_argument("--constants", metavar="FILE.npy", help="a (96, 4) array")
-        p.add_argument("--numerics", choices=("spec", "fast", "exact"), default="spec")
-        p.add_argument("--json", action="store_true")
+        json_help = ("print JSON instead of the table: per output its shape, min and max"
+                     if p.prog.endswith(" run") else
+                     "print JSON instead of the table: one object per instruction (operands, "
+                     "result, mask, changed registers, the components that feed the slice)")
+        _inputs(p, json_help, "the others are 0 (§2.14.1.2)")
 
     r = sub.add_parser("run", help="run a program over every vertex")
     common(r)
@@ -552,10 +624,13 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    "for a cluster of this machine's cores (pip install vpasm[dask])")
     r.add_argument("--outputs", action="append", metavar="NAMES",
                    help="compute only these outputs (e.g. HPOS,COL0)")
-    r.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd")
+    r.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd",
+                   help="the executor (default simd; reference is the definition, gl runs the "
+                   "GLSL translation on OpenGL)")
     r.add_argument("--vertices", type=int, metavar="N",
                    help="vertex count when every attribute is a single value")
-    r.add_argument("--threads", type=int, metavar="T")
+    r.add_argument("--threads", type=int, metavar="T",
+                   help="simd: threads to share the vertices (default: every usable CPU)")
     r.add_argument("--jit", choices=("auto", "always", "never"),
                    help="simd under fast: the compiled kernel tier (default auto: once a "
                         "program is hot; always pays numba's compile on the first run)")
@@ -564,7 +639,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(func=cmd_run)
     t = sub.add_parser("trace", help="trace one vertex instruction by instruction")
     common(t)
-    t.add_argument("--vertex", type=int, default=0, help="which vertex of .npy attributes")
+    t.add_argument("--vertex", type=int, default=0, metavar="I",
+                   help="which vertex of per-vertex data (.npy attributes or a scene's mesh) "
+                   "to trace (default 0)")
     t.add_argument("--slice", action="append", metavar="o[NAME].xyzw",
                    help="mark the lines that feed this output component (repeatable; default: "
                    "every output the program writes)")
@@ -576,12 +653,13 @@ __all__ = ["add_commands"]
 
 
 def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
-    from ..verify.crosscheck import crosscheck
+    from ..verify.crosscheck import UNBOUNDED, crosscheck
 
-    program = read_program(args.file)
+    target = _scene_target(args)
+    program = target.program if target else read_program(args.file)
     refuse_state_program(program, "crosscheck")
     # Only what is given is fixed: without --attr the attributes are random (--vertices of
-    # them) even when --const or --constants fix the parameters.
+    # them) even when --const or --constants fix the parameters. A scene gives both.
     attributes = parse_attributes(args.attr) if args.attr else None
     # --const sets its rows over the random draw the check makes without it (the same seed),
     # never over zeros; --constants fixes the whole table.
@@ -591,6 +669,8 @@ def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
 
         drawn = random_inputs(program, args.vertices, args.seed, args.extremes)[1]
         constants = parse_constants(args.constants, args.const, base=drawn)
+    if target:
+        attributes, constants = target.attributes, target.constants
     report = crosscheck(program, attributes, constants, n=args.vertices, seed=args.seed,
                         extremes=args.extremes, name=args.file)
     if args.json:
@@ -616,23 +696,29 @@ def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
                 out.print("  its inputs: " + "; ".join(
                     f"{k} = ({', '.join(f'{x:.9g}' for x in v)})"
                     for k, v in side.inputs.items()))
-    out.print(constants_said(args.constants, args.const,
-                             f"random (seed {args.seed}{', extremes' if args.extremes else ''})"),
-              markup=False)
+    unbounded = max((o.unbounded for side in report.sides for o in side.outputs), default=0)
+    if unbounded:
+        out.print(f"unbounded (up to {unbounded} of {report.n} vertices): {UNBOUNDED}",
+                  markup=False)
+    out.print(f"inputs: {target.label}" if target else constants_said(
+        args.constants, args.const,
+        f"random (seed {args.seed}{', extremes' if args.extremes else ''})"), markup=False)
     out.print("[green]within tolerance[/green]" if report.ok else "[red]beyond tolerance[/red]")
     return 0 if report.ok else 1
 
 
 def add_crosscheck(sub: argparse._SubParsersAction) -> None:
-    c = sub.add_parser("crosscheck", help="compare the simd executor with GL (llvmpipe)")
-    c.add_argument("file", metavar="FILE")
-    c.add_argument("--attr", action="append", metavar="NAME=VALUE")
-    c.add_argument("--const", action="append", metavar="c[N]=x,y,z,w")
-    c.add_argument("--constants", metavar="FILE.npy")
+    c = sub.add_parser("crosscheck", help="compare the simd executor with GL (llvmpipe)",
+                       description="Run the program on the simd executor and as GLSL on "
+                       "OpenGL, under spec and fast, and compare each output vertex by vertex "
+                       "with the tolerance the spec's precision rules allow.")
+    _inputs(c, "print the report as JSON (per side and output: max difference, ulps, "
+            "vertices beyond tolerance, unbounded vertices)",
+            "the others stay random (the draw made without --const)", numerics=False)
     c.add_argument("--vertices", type=int, default=4096, metavar="N",
-                   help="random vertices (default 4096)")
-    c.add_argument("--seed", type=int, default=0)
+                   help="random vertices where --attr gives no per-vertex data (default 4096)")
+    c.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="the random inputs' seed (default 0)")
     c.add_argument("--extremes", action="store_true",
                    help="random inputs include ±0, denormals, ±FLT_MAX, ±Inf, NaN")
-    c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_crosscheck)

@@ -62,6 +62,32 @@ def load_scene_arg(path: str, load: Callable[[str], Any] | None = None) -> Any:
         raise
 
 
+def shown_program(given: str, scene: Any) -> str:
+    """How a message names a scene's program: as the scene file writes it, except that a
+    shipped program (a built-in scene's, whose path is inside the installed package) is named
+    by its name, ``lecture_lighting.vp (built-in)``."""
+    from .._io import shipped
+    from .common import builtin_scene
+
+    name = scene.program_name
+    if name.startswith("builtin:"):
+        return name
+    try:
+        path = (Path(builtin_scene(given) or given).parent / name).resolve()
+        if path.is_relative_to(shipped("programs").resolve()):
+            return f"{path.name} (built-in)"
+    except (OSError, ValueError):
+        pass
+    return name
+
+
+def _scene_help(what: str) -> str:
+    """The help of a SCENE argument: what it takes, and the built-in scenes' names."""
+    from .common import builtin_scenes
+
+    return f"{what}, or a built-in scene: {', '.join(builtin_scenes())} (vpasm list)"
+
+
 def _check_png(path: str, what: str) -> None:
     from pathlib import Path
 
@@ -97,7 +123,8 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
     write_png(args.output, result.image)
     print(f"wrote {args.output} ({w}x{h}, {len(scene.objects)} object"
               f"{'s' if len(scene.objects) != 1 else ''}, {vertices} vertices through "
-              f"{scene.program_name} on {args.backend}, numerics {args.numerics})")
+              f"{shown_program(args.scene, scene)} on {args.backend}, numerics "
+              f"{args.numerics})")
     return 0
 
 
@@ -255,7 +282,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     """Register ``render``, ``validate-lighting`` and ``layouts``."""
     r = sub.add_parser("render", help="draw a scene file: the program is the vertex stage, "
                        "OpenGL rasterizes")
-    r.add_argument("scene", metavar="SCENE.toml")
+    r.add_argument("scene", metavar="SCENE.toml", help=_scene_help("a scene file"))
     r.add_argument("-o", "--output", required=True, metavar="OUT.png",
                    help="the picture (written atomically)")
     r.add_argument("--shading", choices=("smooth", "flat", "wire"),
@@ -295,7 +322,7 @@ spreading the work (the rows are the same either way):
   --dask ADDRESS     the scheduler at ADDRESS (tcp://host:8786); its workers need vpasm
                      (pip install 'vpasm[dask]'), not this machine's files""")
     v.add_argument("scene", metavar="SCENE",
-                   help="a scene file (SCENE.toml), or a folder of them to sweep")
+                   help=_scene_help("a scene file (SCENE.toml), or a folder of them to sweep"))
     v.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd")
     v.add_argument("--numerics", choices=("spec", "fast", "exact"), default="spec")
     v.add_argument("--error-image", metavar="PATH.png",

@@ -118,7 +118,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     t = sub.add_parser("tradeoff", help="speed against accuracy for every backend, policy "
                        "and tier, on one program or scene")
     t.add_argument("target", metavar="SCENE_OR_PROGRAM",
-                   help="a scene (.toml, or a built-in name such as 'lecture') or a program")
+                   help="a scene (.toml, or a built-in name such as 'lecture'), or a "
+                   "program (.vp, or a built-in name such as 'lecture_lighting'); vpasm list "
+                   "names them all")
     t.add_argument("--vertices", type=int, metavar="N",
                    help="vertices per timed run (the inputs tiled; default 262144)")
     t.add_argument("--sample", type=int, metavar="N",

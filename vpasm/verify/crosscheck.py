@@ -48,6 +48,15 @@ def ulp_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(a) & np.isfinite(b), d, 0)  # only finite pairs have a distance
 
 
+#: What an "unbounded" vertex of a report means, for the reader of its summary: a vertex where
+#: the tolerance model gives no finite bound, so the sides may differ there by any amount
+#: without being wrong, and "within tolerance" says nothing about it.
+UNBOUNDED = ("vertices where the spec allows any difference, so they are not judged: a "
+             "decision (SLT/SGE, a floor, LIT's n.l > 0 test, a relative address) lies "
+             "within rounding of its threshold and may go either way, or a value near "
+             "FLT_MAX may round to Inf on one side only")
+
+
 @dataclass
 class OutputReport:
     name: str

@@ -135,15 +135,26 @@ def exercise_triangle_normal() -> None:
     assert err2 < 1e-6
 
 
+def _font(size: int) -> Any:
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1: one small bitmap font
+        return ImageFont.load_default()
+
+
 def draw(r1: np.ndarray, r2: np.ndarray, size: int = 320) -> np.ndarray:
     """Two panels, one per reflection: the incoming vector (red), the normal (blue) and the
-    reflection (green) drawn from the origin, on a grid of unit squares."""
+    reflection (green) drawn from the origin, on a grid of unit squares; a legend at the top
+    left says which is which and a caption at the bottom which exercise it is."""
     from PIL import Image, ImageDraw
 
-    scenes = [((-1.0, 1.0), (0.0, 1.0), tuple(r1.tolist()), 2.5),
-              ((4.0, -2.0), (0.0, 3.0), tuple(r2.tolist()), 5.5)]
+    scenes = [((-1.0, 1.0), (0.0, 1.0), tuple(r1.tolist()), 2.5, "l", "1: l = (-1, 1), n = (0, 1)"),
+              ((4.0, -2.0), (0.0, 3.0), tuple(r2.tolist()), 5.5, "a", "2: a = (4, -2), n = (0, 3)")]
+    font = _font(13)
     panels = []
-    for incoming, normal, reflected, extent in scenes:
+    for incoming, normal, reflected, extent, name, caption in scenes:
         im = Image.new("RGB", (size, size), (255, 255, 255))
         d = ImageDraw.Draw(im)
 
@@ -160,6 +171,15 @@ def draw(r1: np.ndarray, r2: np.ndarray, size: int = 320) -> np.ndarray:
             d.line([px((0, 0)), px(v)], fill=colour, width=4)
             x, y = px(v)
             d.ellipse([x - 6, y - 6, x + 6, y + 6], fill=colour)
+        legend = ((f"{name} (incoming)", (220, 0, 0)), ("n (normal)", (0, 0, 230)),
+                  (f"r = ({reflected[0]:g}, {reflected[1]:g}) (reflection)", (0, 170, 0)))
+        d.rectangle([4, 4, 190, 8 + 16 * len(legend)], fill=(255, 255, 255),
+                    outline=(200, 200, 200))
+        for k, (text, colour) in enumerate(legend):
+            top = 8 + 16 * k
+            d.rectangle([10, top + 3, 20, top + 11], fill=colour)
+            d.text((26, top), text, fill=(0, 0, 0), font=font)
+        d.text((8, size - 20), caption, fill=(0, 0, 0), font=font)
         panels.append(np.asarray(im))
     return np.concatenate(panels, axis=1)
 

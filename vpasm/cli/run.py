@@ -703,7 +703,9 @@ def cmd_crosscheck(args: argparse.Namespace, out: Console) -> int:
     out.print(f"inputs: {target.label}" if target else constants_said(
         args.constants, args.const,
         f"random (seed {args.seed}{', extremes' if args.extremes else ''})"), markup=False)
-    out.print("[green]within tolerance[/green]" if report.ok else "[red]beyond tolerance[/red]")
+    judged = " at every vertex judged" if unbounded else ""
+    out.print(f"[green]within tolerance{judged}[/green]" if report.ok else
+              f"[red]beyond tolerance{judged}[/red]")
     return 0 if report.ok else 1
 
 

@@ -113,7 +113,7 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
         other = "gl" if args.backend != "gl" else "simd"
         comparison = compare_backends(scene, args.backend, other, numerics=args.numerics,
                                       shading=args.shading)
-        write_png(args.output, comparison.image())
+        write_png(args.output, _labelled(comparison, scene, args.numerics))
         print(f"wrote {args.output}: {args.backend} | {other} | difference x16 "
                   f"({3 * w}x{h}, {vertices} vertices, numerics {args.numerics})")
         print(comparison.summary())
@@ -125,7 +125,38 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
               f"{'s' if len(scene.objects) != 1 else ''}, {vertices} vertices through "
               f"{shown_program(args.scene, scene)} on {args.backend}, numerics "
               f"{args.numerics})")
+    note = _colourless(scene)
+    if note:
+        print(note)
     return 0
+
+
+def _labelled(comparison: Any, scene: Any, numerics: str) -> Any:
+    """The comparison picture with each panel named at its top left: the two backends (and
+    the policy), then the difference; the text dark on a light background, light on a dark
+    one, so that it reads on any scene."""
+    from ..scene.render import label, side_by_side
+
+    light = sum(scene.render.background[:3]) / 3 > 0.5
+    ink = (0, 0, 0) if light else (255, 255, 255)
+    diff = comparison.image()[:, 2 * comparison.first.shape[1]:]
+    first, second = comparison.backends
+    return side_by_side([label(comparison.first, f"{first} ({numerics})", ink),
+                         label(comparison.second, f"{second} ({numerics})", ink),
+                         label(diff, "difference x16", (255, 255, 255))])
+
+
+def _colourless(scene: Any) -> str | None:
+    """What to say when a picture shows no colour of the program's: it writes no o[COL0], so
+    every vertex is drawn black (the teaching page says the same)."""
+    from ..asm.analysis import usage
+
+    if "COL0" in usage(scene.program).outputs:
+        return None
+    bg = ", ".join(f"{x:g}" for x in scene.render.background[:3])
+    return (f"note: {scene.program_name.rsplit('/', 1)[-1]} writes no o[COL0], so every "
+            f"vertex is drawn black (0, 0, 0) on the background ({bg}): write o[COL0] to see "
+            "a colour, or set [render].background to see the shape")
 
 
 def parse_jobs(text: str) -> int:

@@ -53,8 +53,9 @@ def ulp_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 #: without being wrong, and "within tolerance" says nothing about it.
 UNBOUNDED = ("vertices where the spec allows any difference, so they are not judged: a "
              "decision (SLT/SGE, a floor, LIT's n.l > 0 test, a relative address) lies "
-             "within rounding of its threshold and may go either way, or a value near "
-             "FLT_MAX may round to Inf on one side only")
+             "within rounding of its threshold and may go either way, a value near "
+             "FLT_MAX may round to Inf on one side only, or an Inf or NaN operand leaves "
+             "the result's error without a bound")
 
 
 @dataclass

@@ -10,6 +10,7 @@ from contextlib import redirect_stderr
 from pathlib import Path
 
 import numpy as np
+import pytest
 from terminal import assert_drawn_cleanly, vpasm_in_terminal
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -98,3 +99,49 @@ def test_hardening2_item16_trace_fits_80_columns() -> None:
                               "c[0]=1e20,-3e-30,1,1", "--const", "c[38]=5")
     assert_drawn_cleanly(trace)
     assert "1e+30" in trace.text and "-3e-30" in trace.text and "…" not in trace.text
+
+
+# Every command that draws (rich tables, progress bars), as a user types it, in an 80-column
+# terminal: exit status, no traceback, and (fits) nothing drawn past the edge. Commands that
+# print plain lines (a report, microcode) are left to the terminal's own wrapping.
+DRAWING = [
+    (["check", str(LECTURE)], 0, True),
+    (["info", str(LECTURE)], 0, True),
+    (["layouts"], 0, False),
+    (["list"], 0, True),
+    (["run", "lecture"], 0, True),
+    (["run", "lecture_lighting", "--attr", "OPOS=1,2,3,1", "--check-finite"], 0, True),
+    (["trace", "lecture", "--vertex", "3", "--slice", "o[COL0].x"], 0, True),
+    (["tradeoff", "lecture_lighting", "--vertices", "512", "--runs", "1", "--sample", "64"],
+     0, True),
+    (["validate-lighting", "lecture"], 0, False),
+    (["validate-lighting", str(ROOT / "examples" / "scenes")], 0, True),
+    (["validate-lighting", str(SCENE), "--grid", "n_s=1,32", "--grid", "light=1,1,1;0,0,-1"],
+     0, True),
+]
+
+
+@pytest.mark.parametrize(("argv", "status", "fits"), DRAWING,
+                         ids=[" ".join(a[:2]).replace(str(ROOT) + "/", "") for a, _, _ in DRAWING])
+def test_hardening2_item16_every_drawing_command_in_80_columns(
+        argv: list[str], status: int, fits: bool) -> None:
+    assert_drawn_cleanly(vpasm_in_terminal(*argv), status, fits=fits)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("argv", [
+    ["crosscheck", "lecture_lighting", "--vertices", "256"],
+    ["crosscheck", "lecture"],
+])
+def test_hardening2_item16_crosscheck_in_80_columns(argv: list[str]) -> None:
+    result = vpasm_in_terminal(*argv)
+    assert_drawn_cleanly(result, fits=False)  # its tables fit; its input lines wrap
+    assert "…" not in result.text
+
+
+@pytest.mark.gl
+def test_hardening2_item16_render_in_80_columns(tmp_path: Path) -> None:
+    result = vpasm_in_terminal("render", "lecture", "-o", str(tmp_path / "l.png"), "--size",
+                               "64x64")
+    assert_drawn_cleanly(result, fits=False)
+    assert (tmp_path / "l.png").is_file()

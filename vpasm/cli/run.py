@@ -404,6 +404,13 @@ def _is_folder(name: str) -> bool:
 def _dask_client(address: str) -> Any:
     from ..sim.stream import dask_cluster
 
+    if address == "local":
+        import logging
+
+        # A LocalCluster this command starts and stops: its nanny's shutdown notes ("worker
+        # process still alive after 4.0 seconds, killing") are about our own workers going
+        # away, not news for the user, and they break the terminal's lines.
+        logging.getLogger("distributed.nanny").setLevel(logging.ERROR)
     return dask_cluster(address, timeout=DASK_CONNECT_TIMEOUT)
 
 

@@ -91,7 +91,9 @@ def _public_calls(tmp_path: Path) -> dict[str, tuple[Callable[..., Any], list[An
     }
 
 
-def test_hardening2_item04_every_argument_hostile_raises_only_vperror(tmp_path: Path) -> None:
+def test_hardening2_item04_every_argument_hostile_raises_only_vperror(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)  # run_to("abc", ...) is a folder here, not in the checkout
     escaped = []
     for name, (fn, args) in _public_calls(tmp_path).items():
         for i in range(len(args)):

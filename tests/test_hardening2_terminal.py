@@ -145,3 +145,17 @@ def test_hardening2_item16_render_in_80_columns(tmp_path: Path) -> None:
                                "64x64")
     assert_drawn_cleanly(result, fits=False)
     assert (tmp_path / "l.png").is_file()
+
+
+def test_hardening2_item16_a_piped_tradeoff_says_it_is_alive(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    from vpasm.cli.main import main
+
+    assert main(["tradeoff", "lecture_lighting", "--vertices", "128", "--runs", "1",
+                 "--sample", "32"]) == 0
+    lines = [x for x in capsys.readouterr().err.splitlines() if x.startswith("measuring ")]
+    total = int(lines[0].split("/")[1].split(":")[0])
+    assert len(lines) == total > 10 and lines[0].startswith("measuring 1/")
+    assert main(["tradeoff", "lecture_lighting", "--vertices", "128", "--runs", "1",
+                 "--sample", "32", "-q"]) == 0
+    assert "measuring" not in capsys.readouterr().err

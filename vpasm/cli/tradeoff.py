@@ -4,6 +4,7 @@ program and its inputs (`vpasm.verify.tradeoff`)."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -65,13 +66,16 @@ def cmd_tradeoff(args: argparse.Namespace, out: Console) -> int:
     work = _workload(args)
     columns = [TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/"
                "{task.total}"), TimeElapsedColumn()]
-    with Progress(*columns, console=Console(stderr=True), transient=True,
-                  disable=args.quiet) as progress:
+    err = Console(stderr=True)
+    with Progress(*columns, console=err, transient=True, disable=args.quiet) as progress:
         task = progress.add_task("measuring", total=None)
         done = [0]
 
         def note(what: str, total: int) -> None:
             progress.update(task, description=what, completed=done[0], total=total)
+            if not err.is_terminal and not args.quiet:
+                # Piped (a log, CI): no bar is drawn, so a line per step says it is alive.
+                print(f"measuring {done[0] + 1}/{total}: {what}", file=sys.stderr, flush=True)
             done[0] += 1
 
         report = tr.measure(work, vertices=args.vertices or (1 << 18), runs=args.runs,

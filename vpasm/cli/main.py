@@ -12,8 +12,9 @@ from typing import NoReturn
 
 from rich.console import Console
 
+from .._io import path_error
 from ..asm.errors import ProgramError, VPError
-from . import asm, nv2a, run, scene, serve, tradeoff
+from . import asm, builtins, nv2a, run, scene, serve, tradeoff
 from .common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, UsageError
 
 
@@ -38,7 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
                 "programs.")
     p.add_argument("--version", action="version", version=f"vpasm {version()}")
     sub = p.add_subparsers(dest="command", required=True)
-    for module in (asm, nv2a, run, scene, tradeoff, serve):
+    for module in (asm, nv2a, run, scene, tradeoff, serve, builtins):
         module.add_commands(sub)
     return p
 
@@ -69,6 +70,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (OSError, ValueError):
             pass
         return EXIT_OK
+    except OSError as exc:
+        if exc.filename is None:
+            raise
+        # A path the command line gave that the system refuses where a command only looked
+        # at it (is it a folder? does it exist?): a name longer than the file system takes, a
+        # folder without search permission. One place for every command, as one line.
+        print(f"vpasm: error: {path_error(exc)}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ from rich.table import Table
 
 from .._io import json_text
 from ..asm.errors import InputError
-from .common import UsageError
+from .common import UsageError, print_table
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
 
@@ -62,6 +62,32 @@ def load_scene_arg(path: str, load: Callable[[str], Any] | None = None) -> Any:
         raise
 
 
+def shown_program(given: str, scene: Any) -> str:
+    """How a message names a scene's program: as the scene file writes it, except that a
+    shipped program (a built-in scene's, whose path is inside the installed package) is named
+    by its name, ``lecture_lighting.vp (built-in)``."""
+    from .._io import shipped
+    from .common import builtin_scene
+
+    name = scene.program_name
+    if name.startswith("builtin:"):
+        return name
+    try:
+        path = (Path(builtin_scene(given) or given).parent / name).resolve()
+        if path.is_relative_to(shipped("programs").resolve()):
+            return f"{path.name} (built-in)"
+    except (OSError, ValueError):
+        pass
+    return name
+
+
+def _scene_help(what: str) -> str:
+    """The help of a SCENE argument: what it takes, and the built-in scenes' names."""
+    from .common import builtin_scenes
+
+    return f"{what}, or a built-in scene: {', '.join(builtin_scenes())} (vpasm list)"
+
+
 def _check_png(path: str, what: str) -> None:
     from pathlib import Path
 
@@ -87,7 +113,7 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
         other = "gl" if args.backend != "gl" else "simd"
         comparison = compare_backends(scene, args.backend, other, numerics=args.numerics,
                                       shading=args.shading)
-        write_png(args.output, comparison.image())
+        write_png(args.output, _labelled(comparison, scene, args.numerics))
         print(f"wrote {args.output}: {args.backend} | {other} | difference x16 "
                   f"({3 * w}x{h}, {vertices} vertices, numerics {args.numerics})")
         print(comparison.summary())
@@ -97,8 +123,40 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
     write_png(args.output, result.image)
     print(f"wrote {args.output} ({w}x{h}, {len(scene.objects)} object"
               f"{'s' if len(scene.objects) != 1 else ''}, {vertices} vertices through "
-              f"{scene.program_name} on {args.backend}, numerics {args.numerics})")
+              f"{shown_program(args.scene, scene)} on {args.backend}, numerics "
+              f"{args.numerics})")
+    note = _colourless(scene)
+    if note:
+        print(note)
     return 0
+
+
+def _labelled(comparison: Any, scene: Any, numerics: str) -> Any:
+    """The comparison picture with each panel named at its top left: the two backends (and
+    the policy), then the difference; the text dark on a light background, light on a dark
+    one, so that it reads on any scene."""
+    from ..scene.render import label, side_by_side
+
+    light = sum(scene.render.background[:3]) / 3 > 0.5
+    ink = (0, 0, 0) if light else (255, 255, 255)
+    diff = comparison.image()[:, 2 * comparison.first.shape[1]:]
+    first, second = comparison.backends
+    return side_by_side([label(comparison.first, f"{first} ({numerics})", ink),
+                         label(comparison.second, f"{second} ({numerics})", ink),
+                         label(diff, "difference x16", (255, 255, 255))])
+
+
+def _colourless(scene: Any) -> str | None:
+    """What to say when a picture shows no colour of the program's: it writes no o[COL0], so
+    every vertex is drawn black (the teaching page says the same)."""
+    from ..asm.analysis import usage
+
+    if "COL0" in usage(scene.program).outputs:
+        return None
+    bg = ", ".join(f"{x:g}" for x in scene.render.background[:3])
+    return (f"note: {scene.program_name.rsplit('/', 1)[-1]} writes no o[COL0], so every "
+            f"vertex is drawn black (0, 0, 0) on the background ({bg}): write o[COL0] to see "
+            "a colour, or set [render].background to see the shape")
 
 
 def parse_jobs(text: str) -> int:
@@ -192,7 +250,7 @@ def _validate_sweep(args: argparse.Namespace, out: Console) -> int:
     else:
         title = (f"lighting validation of {what}, backend {args.backend}, numerics "
                  f"{args.numerics}")
-        out.print(_sweep_table(rows, title, folder))
+        print_table(out, _sweep_table(rows, title, folder))
         for i, r in enumerate(rows, 1):
             if r.error is not None:
                 # The message names the file (or the grid point) itself.
@@ -255,7 +313,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     """Register ``render``, ``validate-lighting`` and ``layouts``."""
     r = sub.add_parser("render", help="draw a scene file: the program is the vertex stage, "
                        "OpenGL rasterizes")
-    r.add_argument("scene", metavar="SCENE.toml")
+    r.add_argument("scene", metavar="SCENE.toml", help=_scene_help("a scene file"))
     r.add_argument("-o", "--output", required=True, metavar="OUT.png",
                    help="the picture (written atomically)")
     r.add_argument("--shading", choices=("smooth", "flat", "wire"),
@@ -295,7 +353,7 @@ spreading the work (the rows are the same either way):
   --dask ADDRESS     the scheduler at ADDRESS (tcp://host:8786); its workers need vpasm
                      (pip install 'vpasm[dask]'), not this machine's files""")
     v.add_argument("scene", metavar="SCENE",
-                   help="a scene file (SCENE.toml), or a folder of them to sweep")
+                   help=_scene_help("a scene file (SCENE.toml), or a folder of them to sweep"))
     v.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd")
     v.add_argument("--numerics", choices=("spec", "fast", "exact"), default="spec")
     v.add_argument("--error-image", metavar="PATH.png",

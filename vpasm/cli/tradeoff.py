@@ -1,9 +1,12 @@
 """``vpasm tradeoff``: what each backend x policy x tier costs and how wrong it is, for one
-program and its inputs (`vpasm.verify.tradeoff`)."""
+program and its inputs (`vpasm.verify.tradeoff`): in ulps and the spec's envelope, and for a
+scene in its own pixels, colour levels and depth units; ``--require`` names the fastest row a
+scene's requirements allow."""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +14,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from .._io import write_atomic
+from .._io import json_text, write_atomic
 from ..asm.errors import InputError
 from .common import EXIT_FAIL, EXIT_OK, read_program
 from .run import parse_attributes, parse_constants
@@ -37,6 +40,7 @@ def _workload(args: argparse.Namespace) -> Any:
 
 
 def cmd_tradeoff(args: argparse.Namespace, out: Console) -> int:
+    from ..sim import numerics
     from ..verify import tradeoff as tr
 
     if args.vertices is not None and args.vertices < 1:
@@ -48,7 +52,20 @@ def cmd_tradeoff(args: argparse.Namespace, out: Console) -> int:
             raise InputError(f"{path} is a folder")
         if path and suffix == ".png" and Path(path).suffix.lower() != ".png":
             raise InputError(f"--plot {path!r}: the plot is a PNG; name it *.png")
+    # Every request is checked before minutes of measuring.
+    requirements = tr.parse_requirements(args.require) if args.require else None
+    if args.plot_metric is not None and args.plot_metric not in tr.PLOT_METRICS:
+        raise InputError(f"--plot-metric {args.plot_metric!r}: choose one of "
+                         + ", ".join(tr.PLOT_METRICS))
+    machine = numerics.MACHINE if args.machine is None else (
+        None if args.machine == "none" else args.machine)
+    if machine is not None and machine not in numerics.NAMES:
+        raise InputError(f"--machine {machine!r}: not a numerics policy; choose one of "
+                         + ", ".join(numerics.NAMES) + " (or none)")
     work = _workload(args)
+    if requirements is not None and work.scene is None:
+        raise InputError(f"--require: {args.target} is a program, not a scene; the scene "
+                         "metrics need a scene's render settings")
     columns = [TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/"
                "{task.total}"), TimeElapsedColumn()]
     with Progress(*columns, console=Console(stderr=True), transient=True,
@@ -61,15 +78,40 @@ def cmd_tradeoff(args: argparse.Namespace, out: Console) -> int:
             done[0] += 1
 
         report = tr.measure(work, vertices=args.vertices or (1 << 18), runs=args.runs,
-                            threads=args.threads, progress=note)
+                            threads=args.threads, progress=note, machine_policy=machine)
     table = Table(title=f"{report.program}: outputs {', '.join(report.outputs)}; "
                   f"{report.vertices} vertices timed, errors against exact over "
                   f"{report.sample}")
-    for h in tr.HEADERS:
-        table.add_column(h, justify="left" if h in ("combination", "worst output") else "right")
+    # A narrow terminal keeps every number whole: the two columns the JSON and Markdown also
+    # hold make way (said under the table) rather than every cell being cut to an ellipsis.
+    narrow = {"max abs", "vertices differing"} if out.width < 110 else set()
+    keep = [k for k, h in enumerate(tr.HEADERS) if h not in narrow]
+    for k in keep:
+        h = tr.HEADERS[k]
+        table.add_column(h, justify="left" if h in ("combination", "worst output") else "right",
+                         no_wrap=h == "combination", overflow="fold")
     for row, r in zip(tr.table_rows(report), report.rows, strict=True):
-        table.add_row(*row, style=None if r.inside else "red")
+        table.add_row(*(row[k] for k in keep), style=None if r.inside else "red")
     out.print(table)
+    if narrow:
+        out.print("(max abs and vertices differing: --markdown, --json or a wider terminal)")
+    for against_machine in (False, True):
+        cells = tr.scene_rows(report, against_machine)
+        if not cells or (against_machine and report.machine_policy is None):
+            continue
+        scene = Table(title=tr.scene_title(report, against_machine))
+        for h in tr.SCENE_HEADERS:
+            scene.add_column(h, justify="left" if h == "combination" else "right",
+                             no_wrap=h == "combination", overflow="fold")
+        for row in cells:
+            scene.add_row(*row)
+        out.print(scene)
+        out.print("pixels: pixels changed; levels: the largest change of one channel there "
+                  "(8-bit); px: vertex position error in pixels; depth: 24-bit depth-buffer "
+                  "units; colour: vertex colour error in 8-bit levels")
+    lines = tr.consumed_lines(report)
+    if lines:
+        out.print("the picture consumes: " + "; ".join(lines))
     q = report.requirement
     if q is not None:
         out.print(f"requested outputs need {q.instructions}/{q.instructions_total} instructions,"
@@ -84,17 +126,40 @@ def cmd_tradeoff(args: argparse.Namespace, out: Console) -> int:
     if report.disagreements:
         out.print("combinations disagree on finiteness at: " + ", ".join(
             f"{k} {v} vertices" for k, v in report.disagreements.items()))
+    effects = tr.extreme_lines(report)
+    if effects:
+        out.print("what the extreme inputs' vertices do to a picture:")
+        for line in effects:
+            out.print(f"  {line}")
     for name, why in report.unavailable.items():
         out.print(f"not measured: {name} ({why})")
+    choice, refused = None, None
+    try:  # a requirement nothing here can judge is said after the files are written
+        choice = tr.choose(report, requirements) if requirements is not None else None
+    except InputError as exc:
+        refused = exc
     if args.json:
-        write_atomic(args.json, tr.to_json(report).encode())
+        doc = report.as_dict()
+        if choice is not None:
+            doc["choice"] = choice.as_dict()
+        write_atomic(args.json, json_text(doc).encode())
     if args.markdown:
         write_atomic(args.markdown, tr.markdown(report).encode())
     if args.plot:
-        tr.plot(report, args.plot)
+        tr.plot(report, args.plot, args.plot_metric)
     for d in report.defects:
         out.print(f"[red]DEFECT[/red] {d}")
-    return EXIT_FAIL if report.defects else EXIT_OK
+    if refused is not None:
+        raise refused
+    status = EXIT_FAIL if report.defects else EXIT_OK
+    if choice is not None:
+        if choice.chosen is None:
+            print(f"vpasm: {choice.summary()}", file=sys.stderr)
+            return EXIT_FAIL
+        out.print(choice.summary())
+        for line in choice.details():
+            out.print(f"  {line}")
+    return status
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -114,8 +179,19 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--attr", action="append", metavar="NAME=VALUE")
     t.add_argument("--const", action="append", metavar="c[N]=x,y,z,w")
     t.add_argument("--constants", metavar="FILE.npy")
+    t.add_argument("--require", action="append", metavar="METRIC<=LIMIT",
+                   help="a scene's requirement, such as pixels=0, levels<=1, subpixel<=1/16, "
+                   "depth-ulp<=1 (comma-separated or repeated; machine-METRIC against the "
+                   "machine's policy): name the fastest row meeting every one, exit 1 if none")
+    t.add_argument("--machine", metavar="POLICY",
+                   help="the policy the machine columns compare with (default: the one that "
+                   "models the hardware, where there is one; 'none': no machine columns)")
     t.add_argument("--json", metavar="FILE", help="every number, and the machine")
     t.add_argument("--markdown", metavar="FILE")
-    t.add_argument("--plot", metavar="FILE.png", help="the Pareto plot")
+    t.add_argument("--plot", metavar="FILE.png", help="throughput against a scene metric, "
+                   "and against the spec's envelope used")
+    t.add_argument("--plot-metric", metavar="METRIC",
+                   help="the plot's accuracy axis: pixels (a scene's default), levels, "
+                   "subpixel, depth-ulp, machine-..., or ulp (a program's default)")
     t.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_tradeoff)

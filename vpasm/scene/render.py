@@ -9,7 +9,8 @@ clamped to [0, 1] before interpolation as §2.14.1.5 says; ``smooth`` (Gouraud) 
 scene's first/last provoking-vertex convention, like glShadeModel(GL_FLAT)), or ``wire`` (each
 triangle's three edges as lines, as SphereShading.c's GL_LINE_LOOP); depth test on.
 
-Public: `rasterize` (draw arrays you give), `render_scene`, `compare_backends`, `write_png`,
+Public: `rasterize` (draw arrays you give), `render_scene`, `draw_outputs` (a scene's
+drawing of outputs you computed), `compare_backends`, `write_png`,
 `side_by_side`, `label`, `error_image` (false colour of a lighting validation) and
 `render_sphere_shading` (the main job's SphereShading picture).
 """
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import io
 import threading
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
@@ -37,6 +38,7 @@ __all__ = [
     "DrawItem",
     "RenderResult",
     "compare_backends",
+    "draw_outputs",
     "error_image",
     "label",
     "rasterize",
@@ -244,6 +246,30 @@ def render_scene(scene: Scene, *, backend: str = "simd", numerics: str = "spec",
                       provoking_vertex=r.provoking_vertex, cull=r.cull, two_sided=two_sided,
                       samples=r.samples if samples is None else samples)
     return RenderResult(image, tuple(outputs))
+
+
+def draw_outputs(scene: Scene, outputs: Sequence[Mapping[str, np.ndarray]], *,
+                 shading: str | None = None) -> Image:
+    """Rasterize program outputs you computed (one {"HPOS": ..., "COL0": ...} per object of
+    ``scene``, in its order) with the scene's own render settings, as `render_scene` draws its
+    own runs: o[COL0] black where the program writes none, o[BFC0] on back faces when the
+    scene lights both sides. For measuring a picture against another from the same scene."""
+    if len(outputs) != len(scene.objects):
+        raise InputError(f"{scene.source}: {len(outputs)} sets of outputs for "
+                         f"{len(scene.objects)} objects")
+    two_sided = scene.light_model.two_sided
+    items = []
+    for obj, result in zip(scene.objects, outputs, strict=True):
+        if "HPOS" not in result:
+            raise InputError(f"{scene.source}: object {obj.name!r}: no o[HPOS] to draw")
+        n = obj.mesh.vertex_count
+        front = result.get("COL0", np.tile(np.array([0, 0, 0, 1], np.float32), (n, 1)))
+        items.append(DrawItem(result["HPOS"], front, obj.mesh.indices, shading or obj.shading,
+                              result.get("BFC0") if two_sided else None))
+    r = scene.render
+    return rasterize(items, r.size, background=r.background,
+                     provoking_vertex=r.provoking_vertex, cull=r.cull, two_sided=two_sided,
+                     samples=r.samples)
 
 
 @dataclass(frozen=True, eq=False)

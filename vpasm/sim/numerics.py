@@ -84,6 +84,7 @@ LIT_POWER_MAX = 128.0 - 1.0 / 256.0  # §2.14.1.10.17: the power is clamped to +
 ARL_MIN, ARL_MAX = -256, 256
 
 NAMES = ("spec", "fast", "exact")
+MACHINE: str | None = None  # the policy that models the hardware (issue 23)
 #: One line per policy, for documentation and for the GL cross-check report.
 DESCRIPTIONS: dict[str, str] = {
     "spec": "float32 as §2.14.1.11 demands: round toward zero, denormals flushed, 0*x=+0, "

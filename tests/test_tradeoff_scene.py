@@ -368,3 +368,20 @@ def test_require_on_a_program_says_it_needs_a_scene(
     prog.write_text(ONE_LEVEL_VP)
     assert main(["tradeoff", str(prog), "-q", "--require", "pixels=0"]) != 0
     assert "is a program, not a scene" in capsys.readouterr().err
+
+
+def test_without_gl_the_vertex_metrics_stand_and_pixels_are_refused(
+        one_level: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from vpasm.sim.backends import glsl
+
+    monkeypatch.setattr(glsl, "gl_available", lambda: (False, "no EGL display"))
+    report = _measure(one_level, machine_policy=None)
+    assert report.picture is not None and report.picture.unavailable == "no EGL display"
+    spec = _row(report, "reference spec").scene
+    assert spec is not None and spec.pixels is None and spec.levels is None
+    assert spec.colour_levels == 1 and spec.subpixel == 0.0  # no GL needed for these
+    with pytest.raises(tr.InputError, match="no picture could be drawn here"):
+        tr.choose(report, "pixels=0")
+    assert tr.choose(report, "subpixel<=1/16").chosen is not None
+    assert tr.default_metric(report) == "subpixel"
+    assert "no picture (no EGL display)" in tr.scene_title(report)

@@ -261,6 +261,10 @@ def test_machine_columns_follow_numerics_machine(one_level: Path,
 def test_the_plot_is_honest_and_its_labels_do_not_overlap(one_level: Path) -> None:
     report = tr.measure(tr.scene_workload(load_scene(one_level)), vertices=256, runs=1,
                         threads=2, machine_policy=None)
+    # The hardest case, independent of this machine's timings: every row within 16% of one
+    # throughput, so that the markers sit on two short lines (0 and 1 pixel) and crowd.
+    for k, row in enumerate(report.rows):
+        row.throughput = 1e6 * (1 + 0.01 * k)
     fig = tr.figure(report)
     first, envelope = fig.axes[:2]
     assert "256 vertices timed" in fig._suptitle.get_text()

@@ -936,9 +936,9 @@ def _place_labels(fig: Any, ax: Any, points: Sequence[tuple[float, float]],
     centres = [tuple(to_px(p)) for p in points]
     # Offsets in points: beside, above, below the point; then a spiral of places further out.
     near = [(7.0, -3.0), (-7.0, -3.0), (0.0, 7.0), (0.0, -15.0)]
-    far = sorted({(dx * sx, dy) for dx in (0.0, 9.0, 24.0, 40.0, 60.0, 90.0)
-                  for dy in (*(7.0 + 11.0 * k for k in range(1, 8)),
-                             *(-15.0 - 11.0 * k for k in range(1, 8)), -3.0)
+    far = sorted({(dx * sx, dy) for dx in (0.0, 9.0, 24.0, 40.0, 60.0, 90.0, 130.0, 180.0, 240.0)
+                  for dy in (*(7.0 + 11.0 * k for k in range(1, 16)),
+                             *(-15.0 - 11.0 * k for k in range(1, 16)), -3.0)
                   for sx in (1, -1)} - set(near), key=lambda d: (math.hypot(*d), d))
     candidates = near + far
 

@@ -18,17 +18,20 @@ from .printer import format_program
 __all__ = ["check", "format", "parse"]
 
 
-def check(source: str | bytes | bytearray | memoryview, filename: str = "<program>"
-          ) -> list[Diagnostic]:
-    """Every diagnostic for ``source``, first error first; empty when the program is valid."""
-    return load(source, filename, comments=False)[1]
+def check(source: str | bytes | bytearray | memoryview, filename: str = "<program>",
+          dialect: str | None = None) -> list[Diagnostic]:
+    """Every diagnostic for ``source``, first error first; no error (``severity ==
+    "error"``) when the program is valid. Warnings (a Direct3D ``dcl_*`` line, a scalar
+    source without its component) come only from the other dialects (`dialects`)."""
+    return load(source, filename, comments=False, dialect=dialect)[1]
 
 
-def parse(source: str | bytes | bytearray | memoryview, filename: str = "<program>"
-          ) -> Program:
-    """Parse and validate; raise ``ProgramError`` (carrying ``.diagnostics``) if invalid."""
-    program, diagnostics, text = load(source, filename)
-    if diagnostics or program is None:
+def parse(source: str | bytes | bytearray | memoryview, filename: str = "<program>",
+          dialect: str | None = None) -> Program:
+    """Parse and validate; raise ``ProgramError`` (carrying ``.diagnostics``) if invalid.
+    ``dialect``: as `check` (by default the text's header names it)."""
+    program, diagnostics, text = load(source, filename, dialect=dialect)
+    if program is None or any(d.severity == "error" for d in diagnostics):
         raise ProgramError(diagnostics, text, filename)
     return program
 

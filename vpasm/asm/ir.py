@@ -123,6 +123,16 @@ class Program:
     end_span: Span = field(default=NOWHERE, compare=False, repr=False)
     #: The line of each OPTION statement (repeats included), for the printer's comments.
     option_lines: tuple[int, ...] = field(default=(), compare=False, repr=False)
+    #: Program parameters the text itself sets (Direct3D's ``def c3, ...`` and the constants a
+    #: macro such as ``exp`` needs), as (index, (x, y, z, w)) in index order: written into c[]
+    #: before the program runs. Part of what the program computes, so part of its identity.
+    defines: tuple[tuple[int, tuple[float, float, float, float]], ...] = ()
+    #: The text the program was read from: "vp" (!!VP1.x), "vs.1.0", "vs.1.1", "xvs.1.1",
+    #: "xvss.1.1" or "nv2a-vsh" (vpasm.asm.dialects). Not part of its identity.
+    dialect: str = field(default="vp", compare=False, repr=False)
+    #: Where the text co-issues two instructions in one NV2A slot (nv2a-vsh's ``mac + ilu``):
+    #: the index of the first of each pair. The encoder keeps these slots as written.
+    pairs: tuple[int, ...] = field(default=(), compare=False, repr=False)
 
     @property
     def position_invariant(self) -> bool:

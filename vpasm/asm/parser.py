@@ -89,12 +89,20 @@ def clip(text: str, limit: int = 24) -> str:
     return text if len(text) <= limit else text[:limit] + "…"
 
 
-def load(source: object, filename: str = "<program>", *, comments: bool = True
-         ) -> tuple[Program | None, list[Diagnostic], str]:
+def load(source: object, filename: str = "<program>", *, comments: bool = True,
+         dialect: str | None = None) -> tuple[Program | None, list[Diagnostic], str]:
     """Parse and validate: (the program, or None if it could not be parsed; every diagnostic,
     first error first; the program text). ``comments=False`` skips collecting the comments
-    (only the printer needs them). A ``source`` that is not text is an `InputError`."""
+    (only the printer needs them). A ``source`` that is not text is an `InputError`.
+
+    ``dialect`` (`vpasm.asm.dialects.DIALECTS`) says which text this is; by default its header
+    says: ``!!VP1.x``/``!!VSP1.0``, a Direct3D version line (``vs.1.1``, ``xvs.1.1`` ...) or
+    the nv2a-vsh marker. Every dialect lowers to the same IR and meets the same validator."""
+    from . import dialects
+
     text = source_text(source)
+    if dialect is not None:
+        dialect = dialects.check_name(dialect)
     if not isinstance(filename, str):
         raise InputError(f"filename must be a str, not {type(filename).__name__}")
     bad = BAD_SURROGATE.search(text)
@@ -107,6 +115,12 @@ def load(source: object, filename: str = "<program>", *, comments: bool = True
                                  "surrogate, not a character: a program must be encodable as "
                                  "UTF-8", line, column, pos.length)], text
     pos = Positions(text)
+    chosen = dialect or (None if text.startswith(_HEADERS) else dialects.detect(text))
+    if chosen is not None and chosen != "vp":
+        program, diagnostics = dialects.load(text, filename, chosen, pos)
+        if program is not None:
+            diagnostics = diagnostics + validate(program)
+        return program, sorted(diagnostics, key=sort_key), text
     program, diagnostics, total = _parse(text, pos, filename, comments)
     if program is not None:
         diagnostics = diagnostics + validate(program, instruction_count=total)

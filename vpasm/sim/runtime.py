@@ -74,19 +74,22 @@ def vertex_count(n: object) -> int:
 
 
 def attribute_index(key: int | str) -> int:
-    """``2``, ``"2"``, ``"NRML"``, ``"v[NRML]"`` and ``"v[2]"`` all name attribute 2."""
+    """``2``, ``"2"``, ``"NRML"``, ``"v[NRML]"``, ``"v[2]"`` and ``"v2"`` all name attribute
+    2."""
     if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
         index = int(key)
     elif isinstance(key, str):
         name = key.strip()
         if name.startswith("v[") and name.endswith("]"):
             name = name[2:-1].strip()
+        elif name[:1] == "v" and _DIGITS.fullmatch(name[1:]):
+            name = name[1:]  # Direct3D's spelling, v2
         if _DIGITS.fullmatch(name):
             index = int(name)
         elif name.upper() in ATTRIB_NAMES:
             index = ATTRIB_NAMES[name.upper()]
         else:
-            raise InputError(f"unknown vertex attribute {key!r}; use 0-15 or "
+            raise InputError(f"unknown vertex attribute {key!r}; use 0-15, v0-v15 or "
                              + ", ".join(ATTRIB_NAMES))
     else:
         raise InputError(f"attribute key {key!r} must be a number or a name like 'NRML'")
@@ -203,6 +206,15 @@ def constants_array(constants: Any, what: str = "constants") -> np.ndarray:
     return table
 
 
+def with_defines(program: Program, table: np.ndarray) -> np.ndarray:
+    """``table`` with the rows the program text sets itself (Direct3D's ``def``, a macro's
+    constants: `Program.defines`) written over it, as Direct3D 9 loads them: a ``def`` wins
+    over what the application set."""
+    for index, values in program.defines:
+        table[index] = values
+    return table
+
+
 def _param_index(key: object) -> int:
     if isinstance(key, bool) or not isinstance(key, int | np.integer | str):
         raise InputError(f"constant {key!r}: name a program parameter by its number or 'c[N]'")
@@ -260,7 +272,7 @@ def prepare(program: ProgramLike, attributes: Mapping[int | str, Any] | None = N
                              f"{type(outputs).__name__}")
         wanted = tuple(dict.fromkeys(output_index(o) for o in outputs))
     with np.errstate(over="ignore"):  # out-of-range values were refused: none overflows here
-        table = policy.condition(constants_array(constants))
+        table = policy.condition(with_defines(prog, constants_array(constants)))
     return RunInputs(prog, n, attrs, np.ascontiguousarray(table), wanted, policy.name,
                      dict(options or {}))
 
@@ -398,5 +410,5 @@ def run_state_program(program: ProgramLike, constants: Any = None,
     if v.shape[0] != 1 or np.ndim(v0) != 1:
         raise InputError("v0 is one vector of 1 to 4 values")
     with np.errstate(over="ignore"):  # out-of-range values were refused: none overflows here
-        table = policy.condition(constants_array(constants))
+        table = policy.condition(with_defines(prog, constants_array(constants)))
     return execute_state_program(prog, table, v, numerics)

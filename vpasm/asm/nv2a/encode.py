@@ -185,6 +185,26 @@ def plain_slots(program: Program) -> tuple[Slot, ...]:
                  for i in lower(program).instructions)
 
 
+def written_slots(program: Program) -> tuple[Slot, ...]:
+    """`plain_slots`, except that the pairs the text wrote in one slot (nv2a-vsh's ``mac +
+    ilu``, `Program.pairs`; the front end checked that each can share one) stay one slot."""
+    body = lower(program).instructions
+    firsts = set(program.pairs)
+    out: list[Slot] = []
+    k = 0
+    while k < len(body):
+        if k in firsts and k + 1 < len(body):
+            x, y = body[k], body[k + 1]
+            mac, ilu = (x, y) if x.opcode in MAC_OPS and y.opcode in ILU_OPS else (y, x)
+            out.append(Slot(mac=mac, ilu=ilu))
+            k += 2
+            continue
+        ins = body[k]
+        out.append(Slot(mac=ins) if "mac" in units(ins.opcode) else Slot(ilu=ins))
+        k += 1
+    return tuple(out)
+
+
 def encode(program: Program, *, pair: bool = False, attributes: str = DEFAULT_ATTRIBUTES
            ) -> Microcode:
     """``program`` as NV2A microcode: one slot per instruction (after `lower`), or with
@@ -200,6 +220,8 @@ def encode(program: Program, *, pair: bool = False, attributes: str = DEFAULT_AT
         from .pairing import pair_slots
 
         slots = pair_slots(lower(program))
+    elif program.pairs:
+        slots = written_slots(program)
     else:
         slots = plain_slots(program)
     return Microcode(program.version, attributes, slots, encode_slots(slots, attributes),

@@ -108,11 +108,11 @@ def load(text: str, filename: str, pos: Positions, forced: str | None = None
     grammar_text = text
     if needs_preprocessor(text):
         grammar_text, line_map, errors = preprocess(text, filename)
-        sink.line_map = line_map
-        for diag in errors:
+        for diag in errors:  # these name the lines of the text as given
             sink.add(diag.code, diag.message, sink.span_at(diag.line, 1, 1))
         if errors:
             return None, sink.diagnostics
+        sink.line_map = line_map
     grammar_text, pragmas = _take_pragmas(grammar_text)
     try:
         tree = _lark().parse(grammar_text)
@@ -168,8 +168,7 @@ def _syntax(sink: Sink, exc: UnexpectedInput, text: str) -> None:
     assert isinstance(exc, UnexpectedToken)
     expected = sorted({_WORDS.get(e, e) for e in exc.expected})
     got = "the end of the line" if exc.token.type == "_NL" else repr(str(exc.token)[:24])
-    if line == 1 and exc.token.type != "HEADER" and "the header (vs.1.1, xvs.1.1 ...)" in \
-            expected:
+    if "HEADER" in exc.expected:
         sink.add("missing-header", "a Direct3D shader starts with its version: vs.1.0, "
                  "vs.1.1, xvs.1.1 or xvss.1.1", sink.span_at(line, column))
         return

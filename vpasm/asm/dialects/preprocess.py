@@ -77,10 +77,12 @@ def preprocess(text: str, filename: str) -> tuple[str, list[int], list[Diagnosti
     lines_out: list[str] = []
     where: list[int] = []
     line, in_main, last_main = 1, True, 1
+    main_file: str | None = None  # pcpp names it as it likes (relative to the cwd): its first
     for raw in out.getvalue().splitlines():
         m = _LINE_MARK.match(raw)
         if m:
-            in_main = m.group(2) == name
+            main_file = m.group(2) if main_file is None else main_file
+            in_main = m.group(2) == main_file
             line = int(m.group(1))
             continue
         lines_out.append(raw)

@@ -9,7 +9,7 @@ What VP1.x cannot name has its own diagnostic: constants 0 to 95, the inputs the
 no attribute for (v6, v7, v8, v13, v14, v15), reading r12 (the hardware's copy of oPos).
 
 A pair ``mac + ilu`` becomes two instructions in the order written, which compute what the slot
-computes only when neither reads what the other writes (both read before either writes):
+computes (both read before either writes) when the second does not read what the first writes:
 anything else is refused. `Program.pairs` keeps the pairing, which the encoder then keeps.
 Uniforms (``#name vector N``, ``#name matrix4 N``) name constants; ``%matmul4x4 d s #m`` is
 four DP4s and ``%norm3 d s t`` the DP3, RSQ, MUL that normalise s.xyz, as nv2a-vsh expands them.
@@ -29,6 +29,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 from ..ir import IDENTITY, Comment, DstReg, Instruction, Program, RegFile, Span, SrcReg
 from ..isa import COMPONENTS, NUM_TEMPS, OUTPUT_INDEX, Version
 from ..nv2a.layout import ATTRIBUTE_MAPS, CONSTANT_BASE, ILU_OPS, MAC_OPS, NUM_HW_CONSTANTS
+from ..nv2a.pairing import _assignments
 from ..nv2a.slots import Slot, conflict, reads, slot_problem, writes
 from ..text import Positions
 from .common import D3D_OUTPUTS, NV2A_VSH, Sink
@@ -147,15 +148,18 @@ class _Builder:
                        "temporary and an output) has no VP1.x form", span)
             return
         first, second = ins
-        tries = [Slot(mac=m, ilu=i) for m, i in ((first, second), (second, first))
-                 if m.opcode in MAC_OPS and i.opcode in ILU_OPS]
-        slot = next((t for t in tries if slot_problem(t) is None), None)
-        problem = None if slot is not None else (
-            slot_problem(tries[0]) if tries else
+        # MOV runs on either unit: the assignment nv2a-vsh makes (`pairing._assignments`).
+        tries = _assignments(first, second)
+        problem = None if tries else next(
+            (slot_problem(Slot(mac=m, ilu=i)) for m, i in ((first, second), (second, first))
+             if m.opcode in MAC_OPS and i.opcode in ILU_OPS),
             "one operation must run on the MAC and the other on the ILU")
-        if problem is None and (conflict(writes(first), reads(second))
-                                or conflict(writes(second), reads(first))):
-            problem = "one operation reads what the other writes (in a slot both read first)"
+        # In the slot both read before either writes; as two instructions in the written
+        # order, the second must not read what the first writes (the first reading what the
+        # second writes is the same both ways).
+        if problem is None and conflict(writes(first), reads(second)):
+            problem = ("the second operation reads what the first writes (in a slot both read "
+                       "first): write them the other way round or in two slots")
         if problem is not None:
             self.error("nv2a-vsh-pair", f"these two operations cannot share a slot: {problem}",
                        span)

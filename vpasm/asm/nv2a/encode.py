@@ -194,9 +194,9 @@ def written_slots(program: Program) -> tuple[Slot, ...]:
     k = 0
     while k < len(body):
         if k in firsts and k + 1 < len(body):
-            x, y = body[k], body[k + 1]
-            mac, ilu = (x, y) if x.opcode in MAC_OPS and y.opcode in ILU_OPS else (y, x)
-            out.append(Slot(mac=mac, ilu=ilu))
+            from .pairing import _assignments
+
+            out.append(_assignments(body[k], body[k + 1])[0])
             k += 2
             continue
         ins = body[k]

@@ -419,3 +419,24 @@ def test_nv2a_vsh_pairs_run_as_the_slot_does() -> None:
     assert np.array_equal(outs[0], outs[2]) and np.array_equal(outs[1], outs[2])
     assert [tuple(w) for w in nv2a.encode(a).words] == [tuple(w) for w in assemble(
         a.source)[0]]
+
+
+# ------------------------------------------------------------------------------ README
+
+def test_readme_shows_each_dialect_traced(capsys: pytest.CaptureFixture[str]) -> None:
+    """The README's three programs are the shipped files, and each trace is what the command
+    written above it prints."""
+    import re
+    import shlex
+
+    readme = (ROOT / "README.md").read_text()
+    section = readme[readme.index("## Other dialects"):readme.index("## `vpasm serve`")]
+    for name in ("d3d.vsh", "xbox.xvs", "nv2a.vsh"):
+        assert f"```\n{(DIALECT_DIR / 'readme' / name).read_text()}```" in section
+    runs = re.findall(r"```sh\n(\$V trace .*?)\n```\n\n```\n(.*?)\n```", section, re.S)
+    assert len(runs) == 3
+    for command, shown in runs:
+        argv = shlex.split(command.replace("\\\n", " "))[1:]
+        assert main(argv) == 0
+        printed = "\n".join(line.rstrip() for line in capsys.readouterr().out.splitlines())
+        assert printed.strip("\n") == shown.strip("\n")

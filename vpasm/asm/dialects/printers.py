@@ -41,7 +41,7 @@ def _defines_notes(program: Program, what: str) -> list[str]:
 def _vp(program: Program, comments: bool) -> tuple[str, list[str]]:
     if program.dialect == "vp":
         return format_program(program, comments), _defines_notes(program, "VP1.x")
-    items = [(program.version.value, 0)]
+    items: list[tuple[str, float]] = [(program.version.value, 0)]
     items += [(format_instruction(i), i.span.line) for i in program.instructions]
     items.append(("END", 1 << 30))
     head = [f"# c[{i}] = ({', '.join(repr(v) for v in values)})  (set by the application)"
@@ -51,7 +51,8 @@ def _vp(program: Program, comments: bool) -> tuple[str, list[str]]:
     return text, _defines_notes(program, "VP1.x")
 
 
-def _place(items: list[tuple[str, int]], comments: Sequence[Comment], prefix: str) -> list[str]:
+def _place(items: Sequence[tuple[str, float]], comments: Sequence[Comment], prefix: str
+           ) -> list[str]:
     """Statements with the comments between them: a comment on a statement's line after it,
     the others on lines of their own before the statement that followed them."""
     before: list[list[str]] = [[] for _ in items]
@@ -148,8 +149,10 @@ def _d3d(program: Program, comments: bool) -> str:
         op = _D3D_OPS.get(ins.opcode, ins.opcode.lower())
         return f"{op} {', '.join([dst, *srcs])}"
 
-    items = [(header, _header_line(program))]
-    items += [(f"def c{i}, {', '.join(repr(float(v)) for v in values)}", 0)
+    at = _header_line(program)
+    items: list[tuple[str, float]] = [(header, at)]
+    # The defs go right after the header (the IR keeps their values, not their lines).
+    items += [(f"def c{i}, {', '.join(repr(float(v)) for v in values)}", at + 0.5)
               for i, values in program.defines]
     items += [(line(i), i.span.line) for i in program.instructions]
     return "\n".join(_place(items, program.comments if comments else (), ";")) + "\n"
@@ -214,9 +217,9 @@ def _vsh(program: Program, comments: bool) -> tuple[str, list[str]]:
         return f"{op} {', '.join([dst, *srcs])}"
 
     body = program.instructions
-    items: list[tuple[str, int]] = [("// nv2a-vsh", 1)]
+    items: list[tuple[str, float]] = [("// nv2a-vsh", 0)]
     items += [(f"// c{CONSTANT_BASE + i} = ({', '.join(repr(v) for v in values)})  (set by "
-               "the application)", 1) for i, values in program.defines]
+               "the application)", 0) for i, values in program.defines]
     firsts = set(program.pairs)
     k = 0
     while k < len(body):

@@ -440,3 +440,18 @@ def test_readme_shows_each_dialect_traced(capsys: pytest.CaptureFixture[str]) ->
         assert main(argv) == 0
         printed = "\n".join(line.rstrip() for line in capsys.readouterr().out.splitlines())
         assert printed.strip("\n") == shown.strip("\n")
+
+
+def test_a_text_past_any_program_is_refused_unread() -> None:
+    """No valid program has more than 512 statements (128 instructions, 96 defs, 16 dcls):
+    a longer text gets one diagnostic at the first statement past that, without being
+    parsed; comment and blank lines do not count."""
+    body = "; a comment\n\n" * 1000 + "mov oPos, v0\n" * 600
+    (d,) = vpasm.check("vs.1.1\n" + body)
+    assert (d.code, d.line) == ("too-many-instructions", 1 + 2000 + 512)
+    assert "601 statements" in d.message
+    (d,) = vpasm.check("// nv2a-vsh\n" + "mov oPos, v0\n" * 513)
+    assert (d.code, d.line) == ("too-many-instructions", 513)
+    # 129 instructions: the validator's count, at the 129th.
+    (d,) = vpasm.check("vs.1.1\n" + "mov oPos, v0\n" * 129)
+    assert (d.code, d.line) == ("too-many-instructions", 130)

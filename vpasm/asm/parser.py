@@ -117,7 +117,7 @@ def load(source: object, filename: str = "<program>", *, comments: bool = True,
     pos = Positions(text)
     chosen = dialect or (None if text.startswith(_HEADERS) else dialects.detect(text))
     if chosen is not None and chosen != "vp":
-        program, diagnostics = dialects.load(text, filename, chosen, pos)
+        program, diagnostics = dialects.load(text, filename, chosen, pos, comments)
         if program is not None:
             diagnostics = diagnostics + validate(program)
         return program, sorted(diagnostics, key=sort_key), text

@@ -30,12 +30,9 @@ def detect(text: str) -> str | None:
     """The dialect a text's header names, or None when it names none."""
     if text.lstrip(" \t\r\n").startswith(_VP_HEADERS):
         return VP
-    found = d3d.detect(text)
-    if found is not None:
-        return found
-    if nv2a_vsh.detect(text):
+    if nv2a_vsh.detect(text):  # its first line says so: the cheap test first
         return NV2A_VSH
-    return None
+    return d3d.detect(text)
 
 
 def check_name(dialect: object) -> str:
@@ -44,15 +41,15 @@ def check_name(dialect: object) -> str:
     return dialect
 
 
-def load(text: str, filename: str, dialect: str, pos: Positions
+def load(text: str, filename: str, dialect: str, pos: Positions, comments: bool = True
          ) -> tuple[Program | None, list[Diagnostic]]:
-    """Read ``text`` as ``dialect`` (not "vp": the VP1.x parser reads that). The validator is
-    run by the caller."""
+    """Read ``text`` as ``dialect`` (not "vp": the VP1.x parser reads that); ``comments``
+    as `parser.load`. The validator is run by the caller."""
     if dialect == NV2A_VSH:
-        return nv2a_vsh.load(text, filename, pos)
+        return nv2a_vsh.load(text, filename, pos, comments)
     assert dialect in D3D_DIALECTS
     # A D3D text names its version itself; --dialect only insists on it.
-    return d3d.load(text, filename, pos, dialect)
+    return d3d.load(text, filename, pos, dialect, comments)
 
 
 def dialect_name(program: Program) -> str:

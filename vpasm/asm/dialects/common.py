@@ -3,6 +3,7 @@ register names of the NV2A's outputs, and the exp/log refinement constants."""
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 from ..errors import Diagnostic
@@ -30,6 +31,30 @@ LOG_CONSTANTS = ((2.41873696e-01, -1.37531206e-01, 5.20646796e-02, -9.31049418e-
                  (1.0, 0.0, 0.0, 0.0))
 
 
+_BREAK = re.compile(r"\r\n|\r|\n")
+#: Statements a text may have and still be read: no program of 128 instructions, 96 defs and
+#: 16 declarations has more, and a text with more is refused before it is parsed (its cost
+#: stays bounded however long it is).
+MAX_STATEMENTS = 512
+_STATEMENT_LINE = re.compile(r"^[ \t]*+(?![;#\r\n]|//)\S", re.MULTILINE)
+
+
+def too_many_statements(text: str, sink: Sink) -> bool:
+    """Whether ``text`` has more statement lines than `MAX_STATEMENTS` (then a diagnostic at
+    the first line past the limit says so)."""
+    count, first = 0, -1
+    for m in _STATEMENT_LINE.finditer(text):
+        count += 1
+        if count == MAX_STATEMENTS + 1:
+            first = m.start()
+    if count <= MAX_STATEMENTS:
+        return False
+    sink.add("too-many-instructions", f"this text has {count} statements; a program may have "
+             f"at most 128 instructions (and {MAX_STATEMENTS} statements with its defs and "
+             "declarations), so it is not read further", sink.pos.span(first, first + 1))
+    return True
+
+
 @dataclass
 class Sink:
     """Diagnostics for one text, positioned by `text.Positions` of the text as given (a
@@ -50,15 +75,7 @@ class Sink:
 
     def _starts(self) -> list[int]:
         if self._line_starts is None:
-            text, starts, k = self.pos.text, [0], 0
-            while True:
-                n = min((i for i in (text.find("\n", k), text.find("\r", k)) if i >= 0),
-                        default=-1)
-                if n < 0:
-                    break
-                k = n + 2 if text.startswith("\r\n", n) else n + 1
-                starts.append(k)
-            self._line_starts = starts
+            self._line_starts = [0] + [m.end() for m in _BREAK.finditer(self.pos.text)]
         return self._line_starts
 
     def _start_of(self, line: int) -> int:
@@ -72,8 +89,10 @@ class Sink:
         return len(self.pos.text)
 
     def token_span(self, tok: object, last: object | None = None) -> Span:
-        line, column = tok.line, tok.column  # type: ignore[attr-defined]
         end = last if last is not None else tok
+        if self.line_map is None:  # the grammar read the text itself: its indices are ours
+            return self.pos.span(tok.start_pos, end.end_pos)  # type: ignore[attr-defined]
+        line, column = tok.line, tok.column  # type: ignore[attr-defined]
         if end.line == line:  # type: ignore[attr-defined]
             length = end.end_column - column  # type: ignore[attr-defined]
         else:

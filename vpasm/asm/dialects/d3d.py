@@ -29,7 +29,7 @@ from ..ir import NOWHERE, Comment, DstReg, Instruction, Program, RegFile, Span, 
 from ..isa import COMPONENTS, NUM_ATTRIBS, NUM_PARAMS, NUM_TEMPS, OUTPUT_INDEX, Version
 from ..text import Positions
 from . import macros
-from .common import D3D_OUTPUTS, VS10, VS11, XVS, XVSS, Sink
+from .common import D3D_OUTPUTS, VS10, VS11, XVS, XVSS, Sink, too_many_statements
 from .preprocess import needs_preprocessor, preprocess
 
 
@@ -59,6 +59,7 @@ _SOURCES = {"mov": 1, "add": 2, "mul": 2, "mad": 3, "dp3": 2, "dp4": 2, "dst": 2
 _REG = re.compile(r"(r|v|c|ot|od|ob)([0-9]+)")
 _LETTERS = {"x": "x", "y": "y", "z": "z", "w": "w", "r": "x", "g": "y", "b": "z", "a": "w"}
 _COMMENT = re.compile(r";[^\r\n]*|//[^\r\n]*")
+_LINE = re.compile(r"[^\r\n]+")
 
 
 @dataclass(frozen=True)
@@ -91,8 +92,8 @@ class Statement:
 def detect(text: str) -> str | None:
     """The Direct3D dialect a text's header names (its first word after blank lines, comments
     and preprocessor lines), or None."""
-    for line in text.splitlines()[:200]:
-        body = _COMMENT.sub("", line).strip()
+    for m in _LINE.finditer(text):  # lazily: the header is near the top
+        body = _COMMENT.sub("", m.group()).strip()
         if not body or body.startswith(("#", "/*", "*")):
             continue
         word = body.split()[0].lower()
@@ -100,11 +101,13 @@ def detect(text: str) -> str | None:
     return None
 
 
-def load(text: str, filename: str, pos: Positions, forced: str | None = None
-         ) -> tuple[Program | None, list]:
+def load(text: str, filename: str, pos: Positions, forced: str | None = None,
+         comments: bool = True) -> tuple[Program | None, list]:
     """(the program or None, every diagnostic the front end found). The validator runs
     after this, on the program."""
     sink = Sink(pos)
+    if too_many_statements(text, sink):
+        return None, sink.diagnostics
     grammar_text = text
     if needs_preprocessor(text):
         grammar_text, line_map, errors = preprocess(text, filename)
@@ -132,7 +135,8 @@ def load(text: str, filename: str, pos: Positions, forced: str | None = None
     for line, text_ in pragmas:
         builder.pragma(line, text_)
     statements = [builder.statement(t) for t in tree.children[1:] if isinstance(t, Tree)]
-    program = builder.program([s for s in statements if s is not None], text, filename)
+    program = builder.program([s for s in statements if s is not None], text, filename,
+                              comments)
     return program, sink.diagnostics
 
 
@@ -142,13 +146,12 @@ _PRAGMA_LINE = re.compile(r"^[ \t]*#[ \t]*pragma\b([^\r\n]*)", re.MULTILINE)
 def _take_pragmas(text: str) -> tuple[str, list[tuple[int, str]]]:
     """The text with its #pragma lines blanked (the grammar has none), and each one's line and
     words."""
-    found: list[tuple[int, str]] = []
-
-    def blank(m: re.Match[str]) -> str:
-        found.append((text.count("\n", 0, m.start()) + 1, m.group(1).strip()))
-        return " " * len(m.group())
-
-    return _PRAGMA_LINE.sub(blank, text), found
+    if "pragma" not in text:
+        return text, []
+    matches = list(_PRAGMA_LINE.finditer(text))
+    lines = Positions(text).lines_of([m.start() for m in matches])
+    found = [(line, m.group(1).strip()) for m, line in zip(matches, lines, strict=True)]
+    return _PRAGMA_LINE.sub(lambda m: " " * len(m.group()), text), found
 
 
 _WORDS = {"NAME": "a name", "NUMBER": "a number", "HEADER": "the header (vs.1.1, xvs.1.1 ...)",
@@ -459,7 +462,7 @@ class _Builder:
         op = s.op
         dst_op, *src_ops = s.operands
         if op == "mov" and dst_op.file is RegFile.ADDRESS:
-            if dst_op.letters not in (None, "x") or (dst_op.letters is None and False):
+            if dst_op.letters not in (None, "x"):  # vs_1_1's a0 has only .x
                 self.error("arl-destination", "the address register has one component: "
                            "write 'a0.x'", dst_op.span)
             src = self.src(src_ops[0], False, op)
@@ -483,7 +486,8 @@ class _Builder:
         name = DIRECT.get(op) or XBOX[op]
         return [Instruction(name, dst, srcs, s.span)]
 
-    def program(self, statements: list[Statement], text: str, filename: str) -> Program:
+    def program(self, statements: list[Statement], text: str, filename: str,
+                comments: bool = True) -> Program:
         scratch = macros.Scratch.of(statements, self.defines)
         body: list[Instruction] = []
         for s in statements:
@@ -491,13 +495,11 @@ class _Builder:
         defines = dict(self.defines)
         for index, values in scratch.constants.items():
             defines[index] = values
-        comments = tuple(Comment("#" + m.group().lstrip(";/").rstrip(), _line_of(text, m))
-                         for m in _COMMENT.finditer(text)) if text.count(";") + text.count(
-                             "//") else ()
+        found = list(_COMMENT.finditer(text)) if comments else []  # for the printer only
+        lines = self.sink.pos.lines_of([m.start() for m in found])
+        kept = tuple(Comment("#" + m.group().lstrip(";/").rstrip(), line)
+                     for m, line in zip(found, lines, strict=True))
         end = self.sink.pos.span(len(text), len(text))
-        return Program(self.version, tuple(body), (), text, filename, comments, end,
+        return Program(self.version, tuple(body), (), text, filename, kept, end,
                        defines=tuple(sorted(defines.items())), dialect=self.dialect)
 
-
-def _line_of(text: str, m: re.Match[str]) -> int:
-    return text.count("\n", 0, m.start()) + 1

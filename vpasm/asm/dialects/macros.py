@@ -109,9 +109,9 @@ def _matrix(b: Any, s: Statement, dst: DstReg) -> list[Instruction]:
     size, rows, mask = MATRIX[s.op]
     vec_op, mat_op = s.operands[1], s.operands[2]
     if dst.mask != mask:
-        b.error("d3d-macro-mask", f"{s.op} writes .{mask}: its destination takes that mask "
-                f"{'(or none)' if mask == 'xyzw' else ''}, not .{dst.mask}".replace(" ,", ","),
-                s.operands[0].span)
+        given = "no mask (.xyzw)" if dst.mask == "xyzw" else f".{dst.mask}"
+        b.error("d3d-macro-mask", f"{s.op} writes .{mask}: give its destination that mask, "
+                f"not {given}", s.operands[0].span)
     if mat_op.negate or mat_op.letters is not None:
         b.error("d3d-macro-matrix-modifier", f"{s.op}'s matrix operand takes no swizzle or "
                 "negation: it names the first of its rows", mat_op.span)

@@ -32,7 +32,7 @@ from ..nv2a.layout import ATTRIBUTE_MAPS, CONSTANT_BASE, ILU_OPS, MAC_OPS, NUM_H
 from ..nv2a.pairing import _assignments
 from ..nv2a.slots import Slot, conflict, reads, slot_problem, writes
 from ..text import Positions
-from .common import D3D_OUTPUTS, NV2A_VSH, Sink
+from .common import D3D_OUTPUTS, NV2A_VSH, Sink, too_many_statements
 
 
 @lru_cache(maxsize=1)
@@ -57,18 +57,20 @@ HW_TO_ATTRIB = {hw: v for v, hw in ATTRIBUTE_MAPS["nxdk"].items()}
 _LETTERS = {"x": "x", "y": "y", "z": "z", "w": "w", "r": "x", "g": "y", "b": "z", "a": "w"}
 _CREL = re.compile(r"[cC]\[\s*(?:[aA]0\s*\+\s*([0-9]+)|([0-9]+)\s*\+\s*[aA]0|([0-9]+))\s*\]")
 _COMMENT = re.compile(r";[^\r\n]*|//[^\r\n]*")
+_FIRST_LINE = re.compile(r"\s*([^\r\n]*)")
 
 
 def detect(text: str) -> bool:
     """Whether the text's first non-blank line is the marker comment ``// nv2a-vsh``."""
-    for line in text.splitlines()[:50]:
-        if line.strip():
-            return MARKER.match(line) is not None
-    return False
+    m = _FIRST_LINE.match(text)
+    return m is not None and MARKER.match(m.group(1)) is not None
 
 
-def load(text: str, filename: str, pos: Positions) -> tuple[Program | None, list]:
+def load(text: str, filename: str, pos: Positions, comments: bool = True
+         ) -> tuple[Program | None, list]:
     sink = Sink(pos)
+    if too_many_statements(text, sink):
+        return None, sink.diagnostics
     try:
         tree = _lark().parse(text)
     except UnexpectedInput as exc:
@@ -78,12 +80,13 @@ def load(text: str, filename: str, pos: Positions) -> tuple[Program | None, list
     for line in tree.children:
         if isinstance(line, Tree):
             b.line(line)
-    comments = tuple(Comment("#" + m.group().lstrip(";/").rstrip(),
-                             text.count("\n", 0, m.start()) + 1)
-                     for m in _COMMENT.finditer(text)
-                     if not (m.start() == 0 and MARKER.match(m.group())))
+    found = list(_COMMENT.finditer(text)) if comments else []  # for the printer only
+    lines = pos.lines_of([m.start() for m in found])
+    kept = tuple(Comment("#" + m.group().lstrip(";/").rstrip(), line)
+                     for m, line in zip(found, lines, strict=True)
+                     if not (line == 1 and MARKER.match(m.group())))
     end = pos.span(len(text), len(text))
-    program = Program(Version.VP11, tuple(b.body), (), text, filename, comments, end,
+    program = Program(Version.VP11, tuple(b.body), (), text, filename, kept, end,
                       dialect=NV2A_VSH, pairs=tuple(b.pairs))
     return program, sink.diagnostics
 

@@ -451,7 +451,7 @@ def test_a_text_past_any_program_is_refused_unread() -> None:
     assert (d.code, d.line) == ("too-many-instructions", 1 + 2000 + 512)
     assert "601 statements" in d.message
     (d,) = vpasm.check("// nv2a-vsh\n" + "mov oPos, v0\n" * 513)
-    assert (d.code, d.line) == ("too-many-instructions", 513)
+    assert (d.code, d.line) == ("too-many-instructions", 514)  # the marker is a comment
     # 129 instructions: the validator's count, at the 129th.
     (d,) = vpasm.check("vs.1.1\n" + "mov oPos, v0\n" * 129)
     assert (d.code, d.line) == ("too-many-instructions", 130)

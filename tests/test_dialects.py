@@ -455,3 +455,20 @@ def test_a_text_past_any_program_is_refused_unread() -> None:
     # 129 instructions: the validator's count, at the 129th.
     (d,) = vpasm.check("vs.1.1\n" + "mov oPos, v0\n" * 129)
     assert (d.code, d.line) == ("too-many-instructions", 130)
+
+
+def test_the_page_takes_each_dialect() -> None:
+    """The teaching page's check and fmt (vpasm.serve.core) on Direct3D and nv2a-vsh text:
+    valid, its instructions listed, fmt keeping the dialect; vpasm.format likewise."""
+    from vpasm.serve import core
+
+    for path in (DIALECT_DIR / "xbox_skin.xvs", VSH_PROGRAMS[0]):
+        source = path.read_text()
+        got = core.check({"source": source})
+        assert got["ok"] and got["instructions"]
+        text = core.fmt({"source": source})["text"]
+        assert vpasm.parse(text) == vpasm.parse(source)
+        assert vpasm.parse(text).dialect == vpasm.parse(source).dialect
+        assert vpasm.format(source, to="vp").startswith("!!VP1.1")
+    warned = core.check({"source": "vs.1.1\ndcl_position v0\nmov oPos, v0\n"})
+    assert warned["ok"] and warned["diagnostics"][0]["severity"] == "warning"

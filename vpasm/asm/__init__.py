@@ -37,8 +37,10 @@ def parse(source: str | bytes | bytearray | memoryview, filename: str = "<progra
 
 
 def format(program: Program | str | bytes | bytearray | memoryview,  # noqa: A001 - public name
-           comments: bool = True) -> str:
-    """Canonical text of a program (a ``Program`` or its source text, which is parsed first).
+           comments: bool = True, to: str | None = None) -> str:
+    """Canonical text of a program (a ``Program`` or its source text, which is parsed first),
+    in the dialect it was read from, or in ``to`` ("vp", "d3d" or "nv2a-vsh",
+    `dialects.format_as`; what that dialect cannot say is an ``InputError``).
 
     A comment that held bytes that are not UTF-8 keeps them as PEP 383 escapes:
     ``text.encode("utf-8", "surrogateescape")`` gives them back."""
@@ -49,4 +51,8 @@ def format(program: Program | str | bytes | bytearray | memoryview,  # noqa: A00
                          f"{type(program).__name__}")
     if not isinstance(program, Program):
         program = parse(program)
-    return format_program(program, comments)
+    if to is None and program.dialect == "vp":
+        return format_program(program, comments)
+    from .dialects import format_as, own_target
+
+    return format_as(program, to or own_target(program), comments)[0]

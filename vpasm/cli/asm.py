@@ -177,7 +177,7 @@ def _formatted(program: Program, args: argparse.Namespace) -> str:
     """The text fmt prints: canonical in the program's own dialect, or in --to's."""
     to = getattr(args, "to", None)
     if to is None:
-        to = {"vp": "vp", "nv2a-vsh": "nv2a-vsh"}.get(program.dialect, "d3d")
+        to = dialects.own_target(program)
         if to == "vp":
             return format_program(program, comments=not args.strip_comments)
     try:

@@ -21,7 +21,7 @@ from . import d3d, nv2a_vsh
 from .common import D3D_DIALECTS, DIALECTS, NV2A_VSH, VP
 from .printers import TARGETS, format_as
 
-__all__ = ["DIALECTS", "TARGETS", "detect", "dialect_name", "format_as", "load"]
+__all__ = ["DIALECTS", "TARGETS", "detect", "dialect_name", "format_as", "load", "own_target"]
 
 _VP_HEADERS = tuple(v.value for v in Version)
 
@@ -55,3 +55,8 @@ def load(text: str, filename: str, dialect: str, pos: Positions, comments: bool 
 def dialect_name(program: Program) -> str:
     """What ``vpasm info`` calls the dialect a program was read from."""
     return {VP: program.version.value}.get(program.dialect, program.dialect)
+
+
+def own_target(program: Program) -> str:
+    """The `format_as` target of the dialect a program was read from."""
+    return {VP: "vp", NV2A_VSH: "nv2a-vsh"}.get(program.dialect, "d3d")

@@ -77,9 +77,6 @@ class Operand:
     negate: bool = False
     number: float | None = None
 
-    def key(self) -> tuple[RegFile | None, int, bool]:
-        return (self.file, self.index, self.relative)
-
 
 @dataclass(frozen=True)
 class Statement:

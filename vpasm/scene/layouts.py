@@ -57,6 +57,8 @@ GL_LIGHT_PROGRAM: Final = """\
 #   c[18]      diffuse product, .w = 0
 #   c[19]      specular product, .w = 0
 #   c[20]      viewer: (0, 0, 1, 0) for an infinite viewer, (0, 0, 0, 1) for a local one
+#   c[21]      normals: (1, 0, 0, 0) renormalized (GL_NORMALIZE on), (0, 1, 0, 0) used as
+#              transformed (GL_NORMALIZE off)
 # Writes o[HPOS], o[COL0] (the front side) and o[BFC0] (the back side: normal reversed).
 DP4 o[HPOS].x, c[0], v[OPOS];
 DP4 o[HPOS].y, c[1], v[OPOS];
@@ -68,8 +70,9 @@ DP4 R0.z, c[6], v[OPOS];
 DP3 R1.x, c[8], v[NRML];           # n: eye-space normal ...
 DP3 R1.y, c[9], v[NRML];
 DP3 R1.z, c[10], v[NRML];
-DP3 R1.w, R1, R1;                  # ... renormalized (GL_NORMALIZE)
+DP3 R1.w, R1, R1;                  # ... renormalized if GL_NORMALIZE is on:
 RSQ R1.w, R1.w;
+MAD R1.w, R1.w, c[21].x, c[21].y;  # 1 / |n| (on) or 1 (off)
 MUL R1.xyz, R1, R1.w;
 MAD R2.xyz, -R0, c[12].w, c[12];   # VP: from the vertex to the light (or its direction)
 DP3 R2.w, R2, R2;                  # d^2
@@ -249,6 +252,7 @@ def _fill_gl_light(ctx: LayoutContext, c: np.ndarray) -> None:
     c[18, :3] = _rgb(m.diffuse) * _rgb(light.diffuse)
     c[19, :3] = _rgb(m.specular) * _rgb(light.specular)
     c[20] = (0.0, 0.0, 0.0, 1.0) if lm.local_viewer else (0.0, 0.0, 1.0, 0.0)
+    c[21] = (1.0, 0.0, 0.0, 0.0) if lm.normalize else (0.0, 1.0, 0.0, 0.0)
 
 
 def _fill_nothing(ctx: LayoutContext, c: np.ndarray) -> None:
@@ -293,8 +297,9 @@ LAYOUTS: Final[dict[str, Layout]] = {
             ("c[16]", "emission + Ma * global ambient; .w = diffuse alpha"),
             ("c[17..19].xyz", "ambient, diffuse and specular products"),
             ("c[20]", "(0, 0, 1, 0) infinite viewer, (0, 0, 0, 1) local viewer"),
+            ("c[21].xy", "(1, 0) normals renormalized (GL_NORMALIZE), (0, 1) as transformed"),
         ),
-        provides=frozenset(range(21)),
+        provides=frozenset(range(22)),
         attributes=_POS_NRML,
         outputs=("HPOS", "COL0"),
         tracks=((0, "modelview_projection", "identity"), (4, "modelview", "identity"),

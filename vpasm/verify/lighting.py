@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,13 +31,20 @@ from .tolerance import APPX, EPS32, RCP_REL
 F64 = NDArray[np.float64]
 
 __all__ = [
+    "AGAINST",
+    "DEPARTURES",
     "EPS_VEC",
+    "WITNESSES",
+    "BothReports",
+    "Departure",
     "LightingReport",
     "VertexLighting",
+    "VertexNote",
     "WorstVertex",
     "fixed_function",
     "lecture_validation_summary",
     "validate_lighting",
+    "validate_lighting_both",
 ]
 
 
@@ -215,8 +222,65 @@ def fixed_function(positions: np.ndarray, normals: np.ndarray, lights: Sequence[
 
 
 # --------------------------------------------------------------------------------------------
-# validating a scene's program against the equation
+# validating a scene's program against a witness: the equation, or Mesa's fixed function
 # --------------------------------------------------------------------------------------------
+
+#: What a program's colours are judged against: vpasm's float64 reading of the GL lighting
+#: equation (`fixed_function`), or OpenGL's own fixed-function pipeline on Mesa
+#: (`vpasm.verify.mesa`); ``both`` judges against each and reports them side by side.
+WITNESSES: Final = ("equation", "mesa")
+AGAINST: Final = (*WITNESSES, "both")
+
+#: How many vertices a report names per kind of note, and of the failing ones.
+EXAMPLES: Final = 8
+
+#: Where two float64 readings of a threshold (n.VP = 0, the cone's edge) count as on it: a few
+#: float32 roundings of values of order 1.
+_ON_THRESHOLD: Final = 1e-5
+
+
+@dataclass(frozen=True)
+class Departure:
+    """A kind of vertex at which Mesa and a correct program may differ (spec/MESA.md):
+    ``departure`` True for Mesa departing from the GL specification, False for a vertex where
+    GL allows either answer (a switch within rounding of its threshold, a degenerate vertex)."""
+
+    key: str
+    trigger: str
+    mesa: str
+    spec: str
+    departure: bool
+
+
+DEPARTURES: Final[dict[str, Departure]] = {d.key: d for d in (
+    Departure("shininess_zero", "shininess 0 with attenuation or a spotlight",
+              "specular x (n.VP)^(n.VP): its generated vertex program leaves n.VP in LIT's "
+              "exponent", "specular x max(n.h, 0)^0 = specular x 1", True),
+    Departure("spot_cutoff", "a vertex exactly on a spotlight's cutoff",
+              "dark: its cone test is strict (cos > cos(cutoff))",
+              "lit: inside the cone where -VP.s >= cos(cutoff)", True),
+    Departure("threshold", "n.VP or the cone test within rounding of its threshold",
+              "the other side of the switch", "either side is right at float32 precision",
+              False),
+    Departure("degenerate", "a vertex at a point light, or at a local viewer's eye",
+              "some colour", "undefined: VP or the eye vector has no direction", False),
+)}
+
+
+@dataclass(frozen=True)
+class VertexNote:
+    """A vertex where the witness (Mesa) differs from the program beyond tolerance for a
+    reason `DEPARTURES` names, while the program agrees with the float64 equation: not a
+    failure. ``witness`` is Mesa's colour, ``expected`` the equation's."""
+
+    kind: str
+    object_index: int
+    object_name: str
+    output: str
+    vertex: int
+    program: tuple[float, ...]
+    witness: tuple[float, ...]
+    expected: tuple[float, ...]
 
 
 @dataclass(frozen=True)
@@ -239,10 +303,18 @@ class WorstVertex:
     tolerance: float
 
 
+def _vec(v: Sequence[float]) -> str:
+    return "(" + ", ".join(f"{x:.6g}" for x in v) + ")"
+
+
 @dataclass(frozen=True)
 class LightingReport:
     """`validate_lighting`'s findings. ``errors``/``tolerances`` hold, per object and output,
-    the per-vertex max over RGBA of |clamp(program) - clamp(expected)| and its tolerance."""
+    the per-vertex max over RGBA of |clamp(program) - clamp(expected)| and its tolerance (at a
+    vertex a note excuses, the tolerance is raised to its error). ``against`` names the
+    witness (``equation`` or ``mesa``), ``witness`` says what it is; ``failing_vertices`` the
+    first `EXAMPLES` failing (object, output, vertex); ``notes`` the first `EXAMPLES`
+    vertices of each kind in ``note_counts`` (Mesa departures, either-side vertices)."""
 
     scene: str
     program: str
@@ -257,103 +329,354 @@ class LightingReport:
     worst: WorstVertex
     errors: tuple[tuple[str, np.ndarray], ...]
     tolerances: tuple[tuple[str, np.ndarray], ...]
+    against: str = "equation"
+    witness: str = "the OpenGL lighting equation in float64"
+    failing_vertices: tuple[tuple[int, str, int], ...] = ()
+    notes: tuple[VertexNote, ...] = ()
+    note_counts: tuple[tuple[str, int], ...] = ()
 
     @property
     def passed(self) -> bool:
         return self.failing == 0
 
+    def _where(self, object_index: int, name: str) -> str:
+        return f" of object {object_index + 1} ({name})" if self.objects > 1 else ""
+
     def summary(self) -> str:
         w = self.worst
-
-        def vec(v: Sequence[float]) -> str:
-            return "(" + ", ".join(f"{x:.6g}" for x in v) + ")"
-
+        mesa = self.against == "mesa"
         verdict = ("PASS: every vertex within its tolerance" if self.passed else
                    f"FAIL: {self.failing} of {self.vertices} vertex colours beyond tolerance")
+        what = "Mesa" if mesa else "expected"
         lines = [
             f"lighting validation of {self.program.rsplit('/', 1)[-1]} ({self.scene}), "
             f"backend {self.backend}, numerics {self.numerics}: {self.vertices} vertices",
+            f"  against {self.witness}",
             f"  max error {self.max_error:.3g}, mean error {self.mean_error:.3g} "
             f"(colours clamped to [0, 1]; tolerance per vertex up to {self.max_tolerance:.3g})",
             f"  {'worst' if not self.passed else 'largest error at'} vertex {w.vertex}"
-            + (f" of object {w.object_index + 1} ({w.object_name})" if self.objects > 1 else "")
+            + self._where(w.object_index, w.object_name)
             + f" (o[{w.output}]): error {w.error:.3g}, tolerance {w.tolerance:.3g}",
-            f"    object position {vec(w.position)}, normal {vec(w.normal)}",
-            f"    eye position {vec(w.eye_position)}, eye normal {vec(w.eye_normal)}",
-            f"    n.VP {vec(w.n_dot_vp)}, n.h {vec(w.n_dot_h)}",
-            f"    program {vec(w.program)}, expected {vec(w.expected)}",
-            "  tolerance: float32 rounding toward zero along the equation (2^-23 per "
-            "operation), RSQ/RCP to 2^-22, LIT's power as EXP/LOG to 2^-11",
-            f"  {verdict}",
+            f"    object position {_vec(w.position)}, normal {_vec(w.normal)}",
+            f"    eye position {_vec(w.eye_position)}, eye normal {_vec(w.eye_normal)}",
+            f"    n.VP {_vec(w.n_dot_vp)}, n.h {_vec(w.n_dot_h)}",
+            f"    program {_vec(w.program)}, {what} {_vec(w.expected)}",
         ]
+        if self.failing_vertices:
+            shown = ", ".join(f"{v}" + (f" (object {o + 1})" if self.objects > 1 else "")
+                              + f" o[{out}]" for o, out, v in self.failing_vertices)
+            more = self.failing - len(self.failing_vertices)
+            lines.append(f"  failing vertices: {shown}" + (f" and {more} more" if more > 0
+                                                             else ""))
+        for kind, count in self.note_counts:
+            d = DEPARTURES[kind]
+            head = ("Mesa departs from the GL spec" if d.departure else
+                    "either side is right")
+            lines.append(f"  {head} at {count} vertex colour{'s' if count != 1 else ''}, "
+                         f"not failures ({kind}: {d.trigger}): Mesa gives {d.mesa}; GL says "
+                         f"{d.spec}; the program is on the spec's side (the float64 equation)")
+            for note in (n for n in self.notes if n.kind == kind):
+                lines.append(f"    vertex {note.vertex}"
+                             + self._where(note.object_index, note.object_name)
+                             + f" (o[{note.output}]): program {_vec(note.program)}, Mesa "
+                             f"{_vec(note.witness)}, equation {_vec(note.expected)}")
+        lines.append(
+            "  tolerance: twice a conforming float32 program's (the program's error and "
+            "Mesa's), each as below, and Mesa's float32 result rounded once" if mesa else
+            "  tolerance: float32 rounding toward zero along the equation (2^-23 per "
+            "operation), RSQ/RCP to 2^-22, LIT's power as EXP/LOG to 2^-11")
+        if mesa:
+            lines.append("    the program's: float32 rounding toward zero along the equation "
+                         "(2^-23 per operation), RSQ/RCP to 2^-22, LIT's power to 2^-11")
+        lines.append(f"  {verdict}")
         return "\n".join(lines)
 
+    def as_dict(self) -> dict[str, Any]:
+        """The report as plain values (``vpasm validate-lighting --json``)."""
+        w = self.worst
+        return {
+            "scene": self.scene, "program": self.program, "backend": self.backend,
+            "numerics": self.numerics, "against": self.against, "witness": self.witness,
+            "vertices": self.vertices, "passed": self.passed, "failing": self.failing,
+            "max_error": self.max_error, "mean_error": self.mean_error,
+            "max_tolerance": self.max_tolerance,
+            "worst": {k: getattr(w, k) for k in w.__dataclass_fields__},
+            "failing_vertices": [{"object": o, "output": out, "vertex": v}
+                                 for o, out, v in self.failing_vertices],
+            "notes": {kind: count for kind, count in self.note_counts},
+            "noted_vertices": [{k: getattr(n, k) for k in n.__dataclass_fields__}
+                               for n in self.notes],
+        }
 
-def validate_lighting(scene: Scene, backend: str = "simd", numerics: str = "spec"
-                      ) -> LightingReport:
-    """Run ``scene``'s program over every object's mesh and compare o[COL0] (and o[BFC0] with
-    two-sided lighting) with `fixed_function` for the scene's lights and material.
 
-    Both sides are clamped to [0, 1] first, as §2.14.1.5 clamps the selected colour and OpenGL
-    clamps a lit colour; clamping never widens a difference, so the tolerance stands."""
-    if not scene.layout.lit:
-        raise InputError(f"{scene.source}: layout {scene.layout.name!r} describes no lighting: "
-                         "nothing to validate")
-    outputs = ["COL0"] + (["BFC0"] if scene.light_model.two_sided else [])
-    errors: list[tuple[str, np.ndarray]] = []
-    tolerances: list[tuple[str, np.ndarray]] = []
-    best: tuple[float, float] | None = None
-    worst: WorstVertex | None = None
-    all_err: list[np.ndarray] = []
-    failing = 0
-    max_tol = 0.0
-    for index, obj in enumerate(scene.objects):
-        result = scene.run(obj, backend=backend, numerics=numerics, outputs=outputs)
-        mesh = obj.mesh
-        modelview = scene.view @ obj.model
-        for out in outputs:
-            ref = fixed_function(mesh.positions, mesh.normals, scene.lights, scene.material,
-                                 scene.light_model, modelview=modelview, back=out == "BFC0")
-            prog = np.asarray(result[out], dtype=np.float64)
-            with np.errstate(invalid="ignore"):
-                diff = np.abs(np.clip(prog, 0, 1) - np.clip(ref.color, 0, 1))
-            diff = np.where(np.isnan(diff), np.inf, diff)
-            err = diff.max(axis=1)
-            ratio_all = diff / np.maximum(ref.tolerance, 1e-300)
-            ratio = ratio_all.max(axis=1)
-            tol = ref.tolerance[np.arange(len(err)), ratio_all.argmax(axis=1)]
-            failing += int(np.count_nonzero(ratio > 1.0))
-            max_tol = max(max_tol, float(ref.tolerance.max(initial=0.0)))
-            errors.append((out, err))
-            tolerances.append((out, tol))
-            all_err.append(err)
-            if not len(err):
+@dataclass(frozen=True)
+class BothReports:
+    """`validate_lighting_both`: the same program output judged by both witnesses."""
+
+    equation: LightingReport
+    mesa: LightingReport
+
+    @property
+    def passed(self) -> bool:
+        return self.equation.passed and self.mesa.passed
+
+    def summary(self) -> str:
+        e, m = self.equation, self.mesa
+        rows = [("", "equation (float64)", "Mesa fixed function"),
+                ("max error", f"{e.max_error:.3g}", f"{m.max_error:.3g}"),
+                ("mean error", f"{e.mean_error:.3g}", f"{m.mean_error:.3g}"),
+                ("max tolerance", f"{e.max_tolerance:.3g}", f"{m.max_tolerance:.3g}"),
+                ("failing", str(e.failing), str(m.failing)),
+                ("not failures (notes)", str(sum(c for _, c in e.note_counts)),
+                 str(sum(c for _, c in m.note_counts))),
+                ("result", "PASS" if e.passed else "FAIL", "PASS" if m.passed else "FAIL")]
+        width = max(len(r[0]) for r in rows)
+        col = max(len(r[1]) for r in rows)
+        table = "\n".join(f"  {a.ljust(width)}  {b.ljust(col)}  {c}" for a, b, c in rows)
+        verdict = ("PASS: every vertex within its tolerance against both witnesses"
+                   if self.passed else "FAIL: beyond tolerance against "
+                   + " and ".join(n for n, r in (("the equation", e), ("Mesa", m))
+                                  if not r.passed))
+        return "\n\n".join([table, e.summary(), m.summary(), verdict])
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"passed": self.passed, "equation": self.equation.as_dict(),
+                "mesa": self.mesa.as_dict()}
+
+
+class _Tally:
+    """One witness's findings, gathered object by object and output by output."""
+
+    def __init__(self, against: str, witness: str) -> None:
+        self.against, self.witness = against, witness
+        self.errors: list[tuple[str, np.ndarray]] = []
+        self.tolerances: list[tuple[str, np.ndarray]] = []
+        self.failing = 0
+        self.max_tol = 0.0
+        self.best: tuple[float, float] | None = None
+        self.worst: WorstVertex | None = None
+        self.failing_vertices: list[tuple[int, str, int]] = []
+        self.notes: list[VertexNote] = []
+        self.counts: dict[str, int] = {}
+
+
+def _eye(modelview: np.ndarray, position: np.ndarray, normal: np.ndarray,
+         normalize: bool) -> tuple[np.ndarray, np.ndarray]:
+    eye_p = modelview[:3, :3] @ position.astype(float) + modelview[:3, 3]
+    eye_n = np.linalg.inv(modelview).T[:3, :3] @ normal.astype(float)
+    if normalize and np.linalg.norm(eye_n) > 0:
+        eye_n = eye_n / np.linalg.norm(eye_n)
+    return eye_p, eye_n
+
+
+def _clamped_ratio(a: np.ndarray, b: np.ndarray, tol: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Per channel |clamp(a) - clamp(b)| (NaN: infinite) and its ratio to ``tol``."""
+    with np.errstate(invalid="ignore"):
+        diff = np.abs(np.clip(a, 0, 1) - np.clip(b, 0, 1))
+    diff = np.where(np.isnan(diff), np.inf, diff)
+    return diff, diff / np.maximum(tol, 1e-300)
+
+
+def _explain(scene: Scene, obj_index: int, out: str, idx: np.ndarray, ref: VertexLighting,
+             witness: np.ndarray, tol: np.ndarray) -> list[str]:
+    """For each vertex ``idx`` where Mesa differs from a program that agrees with the
+    equation: the `DEPARTURES` key that explains it, or "" (then it is a failure)."""
+    obj = scene.objects[obj_index]
+    mv = scene.view @ obj.model
+    pos = np.asarray(obj.mesh.positions, dtype=np.float64)[idx, :3]
+    nrm = np.asarray(obj.mesh.normals, dtype=np.float64)[idx, :3]
+    back = out == "BFC0"
+    m, lm = scene.material, scene.light_model
+    eye_p = pos @ mv[:3, :3].T + mv[:3, 3]
+    kinds = [""] * len(idx)
+
+    def matches(predicted: np.ndarray) -> np.ndarray:
+        return np.asarray(_clamped_ratio(witness, predicted, tol)[1].max(axis=1) <= 1.0)
+
+    none = LightModel(ambient=(0.0, 0.0, 0.0, 0.0), local_viewer=lm.local_viewer,
+                      two_sided=lm.two_sided, normalize=lm.normalize)
+    dark = Material(ambient=(0.0,) * 4, diffuse=(0.0,) * 4, specular=m.specular,
+                    emission=(0.0,) * 4, shininess=m.shininess)
+    expected = ref.color[idx]
+    found: dict[str, np.ndarray] = {key: np.zeros(len(idx), bool) for key in DEPARTURES}
+    scale = 1.0 + float(np.abs(eye_p).max(initial=0.0))
+    if lm.local_viewer:
+        found["degenerate"] |= np.linalg.norm(eye_p, axis=1) <= 1e-6 * scale
+    for k, light in enumerate(scene.lights):
+        lp = np.asarray(light.position, dtype=np.float64)
+        if light.infinite:
+            vp = np.tile(unit(lp[:3]), (len(idx), 1))
+        else:
+            raw = lp[:3] / lp[3] - eye_p
+            d = np.linalg.norm(raw, axis=1)
+            found["degenerate"] |= d <= 1e-6 * (scale + float(np.abs(lp[:3] / lp[3]).max()))
+            vp = raw / np.where(d > 0, d, 1.0)[:, None]
+        x = ref.n_dot_vp[idx, k]
+        found["threshold"] |= np.abs(x) <= _ON_THRESHOLD
+        attenuated = not light.infinite and tuple(light.attenuation) != (1.0, 0.0, 0.0)
+        if m.shininess == 0 and (light.spot or attenuated):
+            # Mesa: the highlight scaled by (n.VP)^(n.VP) where GL has max(n.h, 0)^0 = 1.
+            highlight = fixed_function(pos, nrm, [light], dark, none, modelview=mv,
+                                       back=back).color
+            with np.errstate(all="ignore"):
+                power = np.where(x > 0, np.power(np.maximum(x, 0.0), x), 1.0)
+            predicted = expected.copy()
+            predicted[:, :3] += highlight[:, :3] * (power[:, None] - 1.0)
+            found["shininess_zero"] |= matches(predicted)
+        if light.spot:
+            cos = -(vp @ unit(light.spot_direction))
+            gap = np.abs(cos - math.cos(math.radians(light.spot_cutoff)))
+            alone = fixed_function(pos, nrm, [light], m, none, modelview=mv, back=back).color
+            unlit = expected.copy()
+            unlit[:, :3] -= alone[:, :3]
+            on_edge = gap <= 4 * EPS32
+            found["spot_cutoff"] |= on_edge & matches(unlit)
+            found["threshold"] |= gap <= _ON_THRESHOLD
+    for key in ("degenerate", "shininess_zero", "spot_cutoff", "threshold"):
+        for i in np.flatnonzero(found[key]):
+            kinds[i] = kinds[i] or key
+    return kinds
+
+
+def _judge(t: _Tally, scene: Scene, index: int, out: str, prog: np.ndarray,
+           ref: VertexLighting, witness: np.ndarray | None) -> None:
+    """Compare one object's output with one witness and add it to ``t``."""
+    obj = scene.objects[index]
+    mesh = obj.mesh
+    if witness is None:
+        expected, tolerance = ref.color, ref.tolerance
+    else:
+        # Mesa is a float32 implementation too: its error and the program's both count.
+        expected, tolerance = witness, 2.0 * ref.tolerance + EPS32
+    diff, ratio_all = _clamped_ratio(prog, expected, tolerance)
+    err = diff.max(axis=1)
+    ratio = ratio_all.max(axis=1)
+    tol = tolerance[np.arange(len(err)), ratio_all.argmax(axis=1)] if len(err) else err
+    beyond = ratio > 1.0
+    if witness is not None and beyond.any():
+        idx = np.flatnonzero(beyond)
+        on_spec = _clamped_ratio(prog[idx], ref.color[idx], ref.tolerance[idx])[1].max(
+            axis=1) <= 1.0
+        kinds = _explain(scene, index, out, idx[on_spec], ref, witness[idx[on_spec]],
+                         tolerance[idx[on_spec]])
+        for i, kind in zip(idx[on_spec], kinds, strict=True):
+            if not kind:
                 continue
-            # The worst vertex: the one most beyond its tolerance if any fails, else the one
-            # with the largest error.
-            i = int(np.argmax(ratio)) if (ratio > 1).any() else int(np.argmax(err))
-            key = (float(ratio[i] > 1), float(ratio[i] if ratio[i] > 1 else err[i]))
-            if best is None or key > best:
-                best = key
-                eye_p = modelview[:3, :3] @ mesh.positions[i].astype(float) + modelview[:3, 3]
-                eye_n = np.linalg.inv(modelview).T[:3, :3] @ mesh.normals[i].astype(float)
-                if scene.light_model.normalize and np.linalg.norm(eye_n) > 0:
-                    eye_n = eye_n / np.linalg.norm(eye_n)
-                worst = WorstVertex(
-                    index, obj.name, i, out, tuple(mesh.positions[i].tolist()),
-                    tuple(mesh.normals[i].tolist()), tuple(eye_p.tolist()),
-                    tuple(eye_n.tolist()), tuple(ref.n_dot_vp[i].tolist()),
-                    tuple(ref.n_dot_h[i].tolist()), tuple(prog[i].tolist()),
-                    tuple(ref.color[i].tolist()), float(err[i]), float(tol[i]))
-    every = np.concatenate(all_err) if all_err else np.zeros(0)
-    if worst is None:
+            beyond[i] = False
+            tol[i] = err[i]  # excused: drawn at the tolerance, not beyond it
+            ratio[i] = 1.0
+            t.counts[kind] = t.counts.get(kind, 0) + 1
+            if sum(n.kind == kind for n in t.notes) < EXAMPLES:
+                t.notes.append(VertexNote(kind, index, obj.name, out, int(i),
+                                          tuple(prog[i].tolist()), tuple(witness[i].tolist()),
+                                          tuple(ref.color[i].tolist())))
+    t.failing += int(np.count_nonzero(beyond))
+    for i in np.flatnonzero(beyond)[:max(0, EXAMPLES - len(t.failing_vertices))]:
+        t.failing_vertices.append((index, out, int(i)))
+    t.max_tol = max(t.max_tol, float(np.max(tol, initial=0.0)))
+    t.errors.append((out, err))
+    t.tolerances.append((out, tol))
+    if not len(err):
+        return
+    # The worst vertex: the one most beyond its tolerance if any fails, else the one with
+    # the largest error.
+    i = int(np.argmax(np.where(beyond, ratio, 0.0))) if beyond.any() else int(np.argmax(err))
+    key = (float(beyond[i]), float(ratio[i] if beyond[i] else err[i]))
+    if t.best is None or key > t.best:
+        t.best = key
+        modelview = scene.view @ obj.model
+        eye_p, eye_n = _eye(modelview, mesh.positions[i], mesh.normals[i],
+                            scene.light_model.normalize)
+        t.worst = WorstVertex(
+            index, obj.name, i, out, tuple(mesh.positions[i].tolist()),
+            tuple(mesh.normals[i].tolist()), tuple(eye_p.tolist()), tuple(eye_n.tolist()),
+            tuple(ref.n_dot_vp[i].tolist()), tuple(ref.n_dot_h[i].tolist()),
+            tuple(prog[i].tolist()), tuple(expected[i].tolist()), float(err[i]), float(tol[i]))
+
+
+def _report(t: _Tally, scene: Scene, backend: str, numerics: str) -> LightingReport:
+    every = np.concatenate([e for _, e in t.errors]) if t.errors else np.zeros(0)
+    if t.worst is None:
         raise InputError(f"{scene.source}: the scene has no vertices to validate")
     return LightingReport(
         scene=scene.name, program=scene.program_name, backend=backend, numerics=numerics,
         vertices=int(every.size), objects=len(scene.objects),
         max_error=float(every.max(initial=0.0)),
-        mean_error=float(every.mean()) if every.size else 0.0, max_tolerance=max_tol,
-        failing=failing, worst=worst, errors=tuple(errors), tolerances=tuple(tolerances))
+        mean_error=float(every.mean()) if every.size else 0.0, max_tolerance=t.max_tol,
+        failing=t.failing, worst=t.worst, errors=tuple(t.errors),
+        tolerances=tuple(t.tolerances), against=t.against, witness=t.witness,
+        failing_vertices=tuple(t.failing_vertices), notes=tuple(t.notes),
+        note_counts=tuple((k, t.counts[k]) for k in DEPARTURES if k in t.counts))
+
+
+def _validate(scene: Scene, backend: str, numerics: str, witnesses: Sequence[str]
+              ) -> list[LightingReport]:
+    for w in witnesses:
+        if w not in WITNESSES:
+            raise InputError(f"no witness {w!r} to validate against; expected one of "
+                             + ", ".join(AGAINST))
+    if not scene.layout.lit:
+        raise InputError(f"{scene.source}: layout {scene.layout.name!r} describes no lighting: "
+                         "nothing to validate")
+    outputs = ["COL0"] + (["BFC0"] if scene.light_model.two_sided else [])
+    tallies = []
+    for w in witnesses:
+        if w == "mesa":
+            from .mesa import MesaUnavailable, mesa_available
+
+            ok, why = mesa_available()
+            if not ok:
+                raise MesaUnavailable(why)
+            tallies.append(_Tally(w, f"OpenGL's fixed-function lighting on {why} (feedback "
+                                     "mode, per vertex)"))
+        else:
+            tallies.append(_Tally(w, "the OpenGL lighting equation in float64"))
+    for index, obj in enumerate(scene.objects):
+        result = scene.run(obj, backend=backend, numerics=numerics, outputs=outputs)
+        modelview = scene.view @ obj.model
+        gl: dict[str, np.ndarray] = {}
+        if "mesa" in witnesses:
+            from .mesa import gl_lighting
+
+            gl = gl_lighting(obj.mesh.positions, obj.mesh.normals, scene.lights,
+                             scene.material, scene.light_model, modelview,
+                             sides=["back" if o == "BFC0" else "front" for o in outputs])
+        for out in outputs:
+            ref = fixed_function(obj.mesh.positions, obj.mesh.normals, scene.lights,
+                                 scene.material, scene.light_model, modelview=modelview,
+                                 back=out == "BFC0")
+            prog = np.asarray(result[out], dtype=np.float64)
+            for t in tallies:
+                side = "back" if out == "BFC0" else "front"
+                _judge(t, scene, index, out, prog, ref, gl[side] if t.against == "mesa"
+                       else None)
+    return [_report(t, scene, backend, numerics) for t in tallies]
+
+
+def validate_lighting(scene: Scene, backend: str = "simd", numerics: str = "spec",
+                      against: str = "equation") -> LightingReport:
+    """Run ``scene``'s program over every object's mesh and compare o[COL0] (and o[BFC0] with
+    two-sided lighting) with a witness: ``equation`` (`fixed_function` for the scene's lights
+    and material, each vertex within its float32 tolerance) or ``mesa`` (OpenGL's
+    fixed-function lighting on Mesa, `vpasm.verify.mesa`, within twice that tolerance; a
+    vertex where Mesa departs from the GL spec and the program agrees with the equation is
+    named in the report's notes, not failed: `DEPARTURES`, spec/MESA.md).
+
+    Both sides are clamped to [0, 1] first, as §2.14.1.5 clamps the selected colour and OpenGL
+    clamps a lit colour; clamping never widens a difference, so the tolerance stands.
+    `vpasm.verify.mesa.MesaUnavailable` (one sentence) where no compatibility-profile GL runs."""
+    if against == "both":
+        raise InputError("against='both' gives two reports: use validate_lighting_both")
+    return _validate(scene, backend, numerics, (against,))[0]
+
+
+def validate_lighting_both(scene: Scene, backend: str = "simd", numerics: str = "spec"
+                           ) -> BothReports:
+    """`validate_lighting` against the equation and against Mesa, on one run of the
+    program."""
+    equation, mesa = _validate(scene, backend, numerics, WITNESSES)
+    return BothReports(equation, mesa)
 
 
 def lecture_validation_summary(backend: str = "simd", numerics: str = "spec") -> str:

@@ -83,6 +83,17 @@ def cmd_render(args: argparse.Namespace, out: Console) -> int:
         scene = scene.resized(args.size)
     w, h = scene.render.size
     vertices = sum(o.mesh.vertex_count for o in scene.objects)
+    if args.compare == "mesa":
+        from ..verify.lighting import compare_with_mesa
+
+        comparison = compare_with_mesa(scene, args.backend, args.numerics,
+                                       shading=args.shading)
+        write_png(args.output, comparison.image())
+        print(f"wrote {args.output}: program | GL fixed function (Mesa) | difference x16 "
+              f"({3 * w}x{h}, {vertices} vertices through {scene.program_name} on "
+              f"{args.backend}, numerics {args.numerics})")
+        print(comparison.summary())
+        return 0
     if args.compare:
         other = "gl" if args.backend != "gl" else "simd"
         comparison = compare_backends(scene, args.backend, other, numerics=args.numerics,
@@ -209,9 +220,12 @@ def _validate_sweep(args: argparse.Namespace, out: Console) -> int:
 
 def cmd_validate_lighting(args: argparse.Namespace, out: Console) -> int:
     from ..scene.render import error_image, write_png
-    from ..verify.lighting import validate_lighting
+    from ..verify.lighting import validate_lighting, validate_lighting_both
 
     if args.grid or Path(args.scene).is_dir():
+        if args.against != "equation":
+            raise UsageError(f"--against {args.against} judges one scene file; a sweep (a "
+                             "folder or --grid) is judged against the equation")
         return _validate_sweep(args, out)
     if args.jobs is not None or args.dask is not None:
         raise UsageError("--jobs and --dask share out a sweep: give a folder of scenes or "
@@ -219,25 +233,21 @@ def cmd_validate_lighting(args: argparse.Namespace, out: Console) -> int:
     if args.error_image:
         _check_png(args.error_image, "--error-image")
     scene = load_scene_arg(args.scene)
-    report = validate_lighting(scene, args.backend, args.numerics)
+    if args.against == "both":
+        both = validate_lighting_both(scene, args.backend, args.numerics)
+        report, result = both.mesa, both
+    else:
+        report = result = validate_lighting(scene, args.backend, args.numerics, args.against)
     if args.error_image:
         write_png(args.error_image, error_image(scene, report))
     if args.json:
-        w = report.worst
-        doc: dict[str, Any] = {
-            "scene": report.scene, "program": report.program, "backend": report.backend,
-            "numerics": report.numerics, "vertices": report.vertices, "passed": report.passed,
-            "failing": report.failing, "max_error": report.max_error,
-            "mean_error": report.mean_error, "max_tolerance": report.max_tolerance,
-            "worst": {k: getattr(w, k) for k in w.__dataclass_fields__},
-        }
-        print(json_text(doc))
+        print(json_text(result.as_dict()))
     else:
-        print(report.summary())
+        print(result.summary())
         if args.error_image:
             print(f"wrote {args.error_image} (error / tolerance: blue 0 .. yellow 1, red "
                   "beyond, magenta beyond 10)")
-    return 0 if report.passed else 1
+    return 0 if result.passed else 1
 
 
 def cmd_layouts(args: argparse.Namespace, out: Console) -> int:
@@ -267,9 +277,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--samples", type=parse_samples, metavar="N",
                    help="multisampling: 0 (none) or 1, 2, 4, 8, 16 samples per pixel "
                    "(default: the scene's [render].samples)")
-    r.add_argument("--compare", action="store_true",
-                   help="also render with the gl backend; OUT.png gets both pictures and "
-                   "their difference, and the max pixel difference is printed")
+    r.add_argument("--compare", nargs="?", const="gl", choices=("gl", "mesa"),
+                   help="--compare: also render with the gl backend (or simd with --backend "
+                   "gl); --compare mesa: with OpenGL's own fixed-function lighting on Mesa "
+                   "instead of the program. OUT.png gets both pictures and their difference "
+                   "(labelled), and the max pixel difference is printed")
     r.set_defaults(func=cmd_render)
     v = sub.add_parser(
         "validate-lighting", help="compare a scene program's colours with the OpenGL lighting "
@@ -277,7 +289,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Compare a scene program's o[COL0] (and o[BFC0]) with the OpenGL lighting "
         "equation in float64,\neach vertex within its own float32 tolerance; exit 1 beyond "
-        "it.",
+        "it. --against mesa: with OpenGL's own\nfixed-function lighting on Mesa (within "
+        "twice that tolerance; Mesa's departures from the GL spec\nare named at their "
+        "vertices, not failed: spec/MESA.md); --against both: both, side by side.",
         epilog="""sweeps (one summary table, one row per scene, in order; exit 1 unless all pass):
   vpasm validate-lighting FOLDER            every *.toml in FOLDER, by name; a scene that
                                             cannot be read is an ERROR row, the rest still run
@@ -298,6 +312,9 @@ spreading the work (the rows are the same either way):
                    help="a scene file (SCENE.toml), or a folder of them to sweep")
     v.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd")
     v.add_argument("--numerics", choices=("spec", "fast", "exact"), default="spec")
+    v.add_argument("--against", choices=("equation", "mesa", "both"), default="equation",
+                   help="the witness: vpasm's float64 lighting equation (default), OpenGL's "
+                   "fixed-function pipeline on Mesa, or both (one scene file)")
     v.add_argument("--error-image", metavar="PATH.png",
                    help="write the per-vertex error over tolerance in false colour (one "
                    "scene)")

@@ -863,6 +863,26 @@ def _registers(r: _Read) -> tuple[dict[int, str | tuple[float, ...]],
     return attributes, constants
 
 
+def _normalize_rule(r: _Read, light_model: LightModel, objects: Sequence[SceneObject]
+                    ) -> None:
+    """[light_model].normalize = true where the layout's program never renormalizes is a
+    request it cannot follow once a modelview scales normals: said here, not left to a
+    validation to find."""
+    model_t = r.given.get("light_model")
+    if (r.layout.follows_normalize or not light_model.normalize or model_t is None
+            or not model_t.has("normalize")):
+        return
+    view = r.camera.view()
+    for obj in objects:
+        normal_matrix = np.linalg.inv(view @ obj.model).T[:3, :3]
+        if not np.allclose(normal_matrix.T @ normal_matrix, np.identity(3), atol=1e-9):
+            model_t.fail("normalize", f"layout {r.layout.name!r} lights the transformed normal "
+                         f"as it is (its programs never renormalize), and the modelview of "
+                         f"{obj.name!r} scales normals: give normalize = false (what the "
+                         "program computes) or a program and layout that renormalize "
+                         "(builtin:gl_light)")
+
+
 def scene_from_dict(data: Mapping[str, Any], name: str = "<scene>",
                     base: str | Path = ".") -> Scene:
     """Check a scene given as a dict (what tomllib reads); relative paths are taken from
@@ -873,6 +893,7 @@ def scene_from_dict(data: Mapping[str, Any], name: str = "<scene>",
     objects = _objects(r)
     outputs = _outputs_of(r, light_model)
     attributes, constants = _registers(r)
+    _normalize_rule(r, light_model, objects)
     scene = Scene(name=r.given.get("name") or Path(name).stem, program=r.program,
                   program_name=r.program_name, layout=r.layout, attributes=attributes,
                   objects=objects, camera=r.camera, lights=lights, material=material,

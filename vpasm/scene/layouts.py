@@ -157,6 +157,9 @@ class Layout:
     tracks: tuple[tuple[int, str, str], ...]  # (address, matrix, transform), TrackMatrixNV
     fill: Callable[[LayoutContext, np.ndarray], None]
     lit: bool = True  # whether it describes lighting at all (validate-lighting needs it)
+    # Whether its program renormalizes normals as [light_model].normalize says (GL_NORMALIZE);
+    # False: it lights the transformed normal as it is, whatever the scene says.
+    follows_normalize: bool = True
 
     def constants(self, ctx: LayoutContext) -> np.ndarray:
         """The (96, 4) float64 program parameters: the tracked matrices (row i of the
@@ -219,6 +222,10 @@ def _fill_lecture(ctx: LayoutContext, c: np.ndarray) -> None:
         raise LayoutError("[light_model].local_viewer", "layout 'lecture' needs an infinite "
                           "viewer: the half-angle vector c[33] is one constant")
     m, lm = ctx.material, ctx.light_model
+    if m.diffuse[3] != 1.0:
+        raise LayoutError("[material].diffuse", "layout 'lecture' leaves o[COL0].w at 1 (its "
+                          "programs write o[COL0].xyz), where OpenGL's lit alpha is the diffuse "
+                          f"alpha, here {m.diffuse[3]:g}")
     diffuse = _grey(_rgb(m.diffuse) * _rgb(light.diffuse), "[material].diffuse",
                     "diffuse product", "c[35].x")
     ambient = _grey(_rgb(m.emission) + _rgb(m.ambient) * (_rgb(lm.ambient) + _rgb(light.ambient)),
@@ -281,6 +288,7 @@ LAYOUTS: Final[dict[str, Layout]] = {
         outputs=("HPOS", "COL0"),
         tracks=((0, "modelview_projection", "identity"), (4, "modelview", "inverse_transpose")),
         fill=_fill_lecture,
+        follows_normalize=False,
     ),
     "gl_light": Layout(
         name="gl_light",

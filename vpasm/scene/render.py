@@ -9,7 +9,8 @@ clamped to [0, 1] before interpolation as §2.14.1.5 says; ``smooth`` (Gouraud) 
 scene's first/last provoking-vertex convention, like glShadeModel(GL_FLAT)), or ``wire`` (each
 triangle's three edges as lines, as SphereShading.c's GL_LINE_LOOP); depth test on.
 
-Public: `rasterize` (draw arrays you give), `render_scene`, `compare_backends`, `write_png`,
+Public: `rasterize` (draw arrays you give), `render_scene`, `compare_backends`,
+`render_colors` (colours of another vertex stage), `compare_images`, `write_png`,
 `side_by_side`, `label`, `error_image` (false colour of a lighting validation) and
 `render_sphere_shading` (the main job's SphereShading picture).
 """
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import io
 import threading
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
@@ -37,9 +38,11 @@ __all__ = [
     "DrawItem",
     "RenderResult",
     "compare_backends",
+    "compare_images",
     "error_image",
     "label",
     "rasterize",
+    "render_colors",
     "render_scene",
     "render_sphere_shading",
     "side_by_side",
@@ -248,12 +251,14 @@ def render_scene(scene: Scene, *, backend: str = "simd", numerics: str = "spec",
 
 @dataclass(frozen=True, eq=False)
 class Comparison:
-    """Two renderings of one scene and their difference (per pixel, max over RGB)."""
+    """Two renderings of one scene and their difference (per pixel, max over RGB);
+    ``labels``, when given, are written on the three panels of `image`."""
 
     first: Image
     second: Image
     difference: NDArray[np.int16]
     backends: tuple[str, str]
+    labels: tuple[str, str, str] | None = None
 
     @property
     def max_difference(self) -> int:
@@ -266,7 +271,10 @@ class Comparison:
     def image(self) -> Image:
         """first | second | the difference (x16, white = 16 levels or more), side by side."""
         diff = np.clip(self.difference.astype(np.int32) * 16, 0, 255).astype(np.uint8)
-        return side_by_side([self.first, self.second, np.repeat(diff[..., None], 3, axis=2)])
+        panels = [self.first, self.second, np.repeat(diff[..., None], 3, axis=2)]
+        if self.labels is not None:
+            panels = [label(im, text) for im, text in zip(panels, self.labels, strict=True)]
+        return side_by_side(panels)
 
     def summary(self) -> str:
         total = self.difference.size
@@ -283,6 +291,40 @@ def compare_backends(scene: Scene, backend: str = "simd", other: str = "gl", *,
     b = render_scene(scene, backend=other, numerics=numerics, shading=shading, size=size)
     diff = np.abs(a.image.astype(np.int16) - b.image.astype(np.int16)).max(axis=2)
     return Comparison(a.image, b.image, diff, (backend, other))
+
+
+def render_colors(scene: Scene, colors: Sequence[Mapping[str, np.ndarray]], *,
+                  shading: str | None = None, size: tuple[int, int] | None = None) -> Image:
+    """The scene drawn with the colours given per object (``{"front": (n, 4)}``, and
+    ``"back"`` with two-sided lighting) at the fixed-function transform's positions (P M v in
+    float64, rounded once), not the program's: a picture of another vertex stage, such as
+    OpenGL's own fixed-function lighting (`vpasm.verify.lighting.compare_with_mesa`)."""
+    if size is not None:
+        scene = scene.resized(size)
+    if len(colors) != len(scene.objects):
+        raise InputError(f"{len(colors)} colour sets for {len(scene.objects)} objects")
+    two_sided = scene.light_model.two_sided
+    items = []
+    for obj, given in zip(scene.objects, colors, strict=True):
+        n = obj.mesh.vertex_count
+        pos = np.c_[np.asarray(obj.mesh.positions, dtype=np.float64)[:, :3], np.ones(n)]
+        hpos = (pos @ (scene.projection @ scene.view @ obj.model).T).astype(np.float32)
+        items.append(DrawItem(hpos, given["front"], obj.mesh.indices, shading or obj.shading,
+                              given.get("back") if two_sided else None))
+    r = scene.render
+    return rasterize(items, r.size, background=r.background,
+                     provoking_vertex=r.provoking_vertex, cull=r.cull, two_sided=two_sided,
+                     samples=r.samples)
+
+
+def compare_images(first: Image, second: Image, names: tuple[str, str],
+                   labels: tuple[str, str, str] | None = None) -> Comparison:
+    """Two pictures of one size and their difference (per pixel, max over RGB)."""
+    if first.shape != second.shape:
+        raise InputError(f"pictures of {first.shape[1]}x{first.shape[0]} and "
+                         f"{second.shape[1]}x{second.shape[0]} cannot be compared")
+    diff = np.abs(first.astype(np.int16) - second.astype(np.int16)).max(axis=2)
+    return Comparison(first, second, diff, names, labels)
 
 
 # --------------------------------------------------------------------------------------------

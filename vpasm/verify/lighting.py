@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from ..asm.errors import InputError
 from ..scene.files import SCENES, Scene, load_scene
+from ..scene.render import Comparison
 from ..scene.terms import Light, LightModel, Material, unit
 from .tolerance import APPX, EPS32, RCP_REL
 
@@ -41,8 +42,10 @@ __all__ = [
     "VertexLighting",
     "VertexNote",
     "WorstVertex",
+    "compare_with_mesa",
     "fixed_function",
     "lecture_validation_summary",
+    "mesa_colors",
     "validate_lighting",
     "validate_lighting_both",
 ]
@@ -233,6 +236,11 @@ AGAINST: Final = (*WITNESSES, "both")
 
 #: How many vertices a report names per kind of note, and of the failing ones.
 EXAMPLES: Final = 8
+
+#: A difference between Mesa and a program past ordinary float32 noise (on ordinary vertices
+#: they agree within 3e-6 on the shipped scenes, 2.8e-5 over random set-ups): where it shows,
+#: the departures are looked for even within tolerance.
+_NOTEWORTHY: Final = 1e-4
 
 #: Where two float64 readings of a threshold (n.VP = 0, the cone's edge) count as on it: a few
 #: float32 roundings of values of order 1.
@@ -492,7 +500,11 @@ def _explain(scene: Scene, obj_index: int, out: str, idx: np.ndarray, ref: Verte
     kinds = [""] * len(idx)
 
     def matches(predicted: np.ndarray) -> np.ndarray:
-        return np.asarray(_clamped_ratio(witness, predicted, tol)[1].max(axis=1) <= 1.0)
+        # The departure changes the colour here, and Mesa's is the departure's, to float32
+        # noise (not to the tolerance, which at a switch admits either side).
+        shows = _clamped_ratio(predicted, expected, tol)[0].max(axis=1) > _NOTEWORTHY
+        return np.asarray(shows & (_clamped_ratio(witness, predicted, tol)[0].max(axis=1)
+                                   <= _NOTEWORTHY))
 
     none = LightModel(ambient=(0.0, 0.0, 0.0, 0.0), local_viewer=lm.local_viewer,
                       two_sided=lm.two_sided, normalize=lm.normalize)
@@ -554,8 +566,13 @@ def _judge(t: _Tally, scene: Scene, index: int, out: str, prog: np.ndarray,
     ratio = ratio_all.max(axis=1)
     tol = tolerance[np.arange(len(err)), ratio_all.argmax(axis=1)] if len(err) else err
     beyond = ratio > 1.0
-    if witness is not None and beyond.any():
-        idx = np.flatnonzero(beyond)
+    excused = np.zeros(len(err), dtype=bool)
+    # Mesa's vertices that differ past float32 noise, beyond tolerance or not (a cone edge's
+    # tolerance admits either side): the departures are named wherever they show.
+    noted = beyond | (err > _NOTEWORTHY) if witness is not None else np.zeros_like(beyond)
+    if noted.any():
+        assert witness is not None
+        idx = np.flatnonzero(noted)
         on_spec = _clamped_ratio(prog[idx], ref.color[idx], ref.tolerance[idx])[1].max(
             axis=1) <= 1.0
         kinds = _explain(scene, index, out, idx[on_spec], ref, witness[idx[on_spec]],
@@ -563,9 +580,11 @@ def _judge(t: _Tally, scene: Scene, index: int, out: str, prog: np.ndarray,
         for i, kind in zip(idx[on_spec], kinds, strict=True):
             if not kind:
                 continue
-            beyond[i] = False
-            tol[i] = err[i]  # excused: drawn at the tolerance, not beyond it
-            ratio[i] = 1.0
+            excused[i] = True
+            if beyond[i]:
+                beyond[i] = False
+                tol[i] = err[i]  # excused: drawn at the tolerance, not beyond it
+                ratio[i] = 1.0
             t.counts[kind] = t.counts.get(kind, 0) + 1
             if sum(n.kind == kind for n in t.notes) < EXAMPLES:
                 t.notes.append(VertexNote(kind, index, obj.name, out, int(i),
@@ -581,7 +600,8 @@ def _judge(t: _Tally, scene: Scene, index: int, out: str, prog: np.ndarray,
         return
     # The worst vertex: the one most beyond its tolerance if any fails, else the one with
     # the largest error.
-    i = int(np.argmax(np.where(beyond, ratio, 0.0))) if beyond.any() else int(np.argmax(err))
+    plain = np.where(excused, -1.0, err) if not excused.all() else err
+    i = int(np.argmax(np.where(beyond, ratio, 0.0))) if beyond.any() else int(np.argmax(plain))
     key = (float(beyond[i]), float(ratio[i] if beyond[i] else err[i]))
     if t.best is None or key > t.best:
         t.best = key
@@ -677,6 +697,38 @@ def validate_lighting_both(scene: Scene, backend: str = "simd", numerics: str = 
     program."""
     equation, mesa = _validate(scene, backend, numerics, WITNESSES)
     return BothReports(equation, mesa)
+
+
+def mesa_colors(scene: Scene) -> list[dict[str, np.ndarray]]:
+    """OpenGL's fixed-function colours of every object's vertices on Mesa (``front``, and
+    ``back`` with two-sided lighting), for the scene's lights, material and light model."""
+    from .mesa import gl_lighting
+
+    sides = ("front", "back") if scene.light_model.two_sided else ("front",)
+    return [gl_lighting(obj.mesh.positions, obj.mesh.normals, scene.lights, scene.material,
+                        scene.light_model, scene.view @ obj.model, sides=sides)
+            for obj in scene.objects]
+
+
+def compare_with_mesa(scene: Scene, backend: str = "simd", numerics: str = "spec", *,
+                      shading: str | None = None, size: tuple[int, int] | None = None
+                      ) -> Comparison:
+    """The program's picture of ``scene``, OpenGL's fixed-function picture of it (Mesa's
+    per-vertex lit colours, rasterized the same way) and their difference, labelled."""
+    from ..scene.render import compare_images, render_colors, render_scene
+
+    if not scene.layout.lit:
+        raise InputError(f"{scene.source}: layout {scene.layout.name!r} describes no lighting: "
+                         "OpenGL's fixed-function picture would light what the program does "
+                         "not")
+    if size is not None:
+        scene = scene.resized(size)
+    program = render_scene(scene, backend=backend, numerics=numerics, shading=shading)
+    fixed = render_colors(scene, mesa_colors(scene), shading=shading)
+    name = scene.program_name.rsplit("/", 1)[-1]
+    return compare_images(program.image, fixed, (f"{name} on {backend}", "Mesa fixed function"),
+                          (f"program: {name} ({backend}, {numerics})",
+                           "GL fixed function (Mesa)", "difference x16"))
 
 
 def lecture_validation_summary(backend: str = "simd", numerics: str = "spec") -> str:

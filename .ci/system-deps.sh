@@ -1,11 +1,13 @@
 #!/bin/sh
 # Mesa's llvmpipe through headless EGL (Debian's libegl1 and libgl1-mesa-dri), for the GL
-# cross-check and the renders; headless Chromium and its driver (chromium, chromium-driver),
-# for vpasm serve's browser tests; a C compiler and CMake (gcc, cmake), which the test extra's
-# nv2a-debug needs to build its C emulator of the NV2A when pip installs it. Installed when
-# missing and we are root with apt; otherwise one line says what to install.
+# cross-check and the renders, and libglvnd's libOpenGL (libopengl0), through which PyOpenGL
+# reaches Mesa's fixed-function lighting (validate-lighting --against mesa); headless
+# Chromium and its driver (chromium, chromium-driver), for vpasm serve's browser tests; a C
+# compiler and CMake (gcc, cmake), which the test extra's nv2a-debug needs to build its C
+# emulator of the NV2A when pip installs it. Installed when missing and we are root with apt;
+# otherwise one line says what to install.
 pkgs=""
-for p in libegl1 libgl1-mesa-dri chromium chromium-driver gcc cmake; do
+for p in libegl1 libopengl0 libgl1-mesa-dri chromium chromium-driver gcc cmake; do
     if command -v dpkg-query >/dev/null 2>&1; then
         dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed" || pkgs="$pkgs $p"
     fi
@@ -13,6 +15,8 @@ done
 if ! command -v dpkg-query >/dev/null 2>&1; then
     ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1' || \
         echo "vpasm: the GL cross-check needs libEGL and Mesa's llvmpipe (Debian: libegl1 libgl1-mesa-dri)"
+    ldconfig -p 2>/dev/null | grep -q 'libOpenGL.so.0' || \
+        echo "vpasm: --against mesa needs libOpenGL (Debian: libopengl0)"
     command -v chromedriver >/dev/null 2>&1 || \
         echo "vpasm: the browser tests need Chromium and chromedriver (Debian: chromium chromium-driver)"
     command -v cmake >/dev/null 2>&1 || \

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import re
 import sys
 import threading
 from collections.abc import Sequence
@@ -85,18 +86,31 @@ def _display(EGL: Any) -> Any:
             native = EGL.EGL_DEFAULT_DISPLAY
             if platform == _PLATFORM_DEVICE_EXT:
                 from OpenGL.EGL.EXT.device_base import eglQueryDevicesEXT
-                devices = (ctypes.c_void_p * 4)()
+                devices = (EGL.EGLDeviceEXT * 4)()
                 count = EGL.EGLint()
                 if not eglQueryDevicesEXT(4, devices, ctypes.pointer(count)) or not count.value:
+                    tried.append("no EGL device")
                     continue
                 native = devices[0]
             dpy = EGL.eglGetPlatformDisplay(platform, native, None)
             if dpy and EGL.eglInitialize(dpy, None, None):
                 return dpy
+            tried.append("no display")
         except Exception as exc:  # an EGLError, or the platform is unknown to this libEGL
-            tried.append(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
-    raise MesaUnavailable("no headless EGL display (surfaceless or device platform)"
-                          + (f": {tried[-1]}" if tried else ""))
+            tried.append(_one_line(exc))
+    raise MesaUnavailable("no headless OpenGL here for Mesa's fixed-function lighting: EGL "
+                          "found no surfaceless or device display (" + "; ".join(tried)
+                          + "); on Debian: apt-get install libegl1 libgl1-mesa-dri")
+
+
+def _one_line(exc: BaseException) -> str:
+    """PyOpenGL's multi-line GLError/EGLError as ``call: ERROR``; other errors' first line."""
+    text = str(exc)
+    err = re.search(r"err = (\w+)", text)
+    op = re.search(r"baseOperation = (\w+)", text)
+    if err and op:
+        return f"{op.group(1)}: {err.group(1)}"
+    return text.splitlines()[0].strip() if text.strip() else type(exc).__name__
 
 
 def _make_context() -> dict[str, Any]:
@@ -175,7 +189,7 @@ def _state() -> dict[str, Any]:
                 raise
             except Exception as exc:  # an EGLError or GLError from a driver that refuses
                 _STATE["failure"] = ("no compatibility-profile OpenGL for Mesa's fixed-function "
-                                     f"lighting: {str(exc).splitlines()[0] if str(exc) else exc}")
+                                     f"lighting: {_one_line(exc)}")
                 raise MesaUnavailable(_STATE["failure"]) from None
         return _STATE
 
@@ -289,9 +303,8 @@ def gl_lighting(positions: np.ndarray, normals: np.ndarray, lights: Sequence[Lig
             except VPError:
                 raise
             except Exception as exc:  # a GLError: say which call, in one line
-                first = str(exc).splitlines()
-                raise VPError("Mesa's fixed-function lighting failed: "
-                              + " ".join(x.strip() for x in first[:3])) from None
+                raise VPError(f"Mesa's fixed-function lighting failed: {_one_line(exc)}"
+                              ) from None
             finally:
                 GL.glDisableClientState(GL.GL_VERTEX_ARRAY)
                 GL.glDisableClientState(GL.GL_NORMAL_ARRAY)

@@ -362,7 +362,9 @@ class LightingReport:
             f"  against {self.witness}",
             f"  max error {self.max_error:.3g}, mean error {self.mean_error:.3g} "
             f"(colours clamped to [0, 1]; tolerance per vertex up to {self.max_tolerance:.3g})",
-            f"  {'worst' if not self.passed else 'largest error at'} vertex {w.vertex}"
+            f"  {'worst' if not self.passed else 'largest error'}"
+            + (" outside the notes below" if self.note_counts else "")
+            + f"{'' if not self.passed else ' at'} vertex {w.vertex}"
             + self._where(w.object_index, w.object_name)
             + f" (o[{w.output}]): error {w.error:.3g}, tolerance {w.tolerance:.3g}",
             f"    object position {_vec(w.position)}, normal {_vec(w.normal)}",

@@ -300,6 +300,23 @@ def test_departure_spot_cutoff_is_strict() -> None:
                                                    numerics=numerics)[0, :3], 0.84, atol=1e-6)
 
 
+def test_departure_overflow_outside_the_cone() -> None:
+    """GL: outside the cone the spot factor is 0 and so is the light's contribution, however
+    large the highlight. Mesa: the highlight overflows float32 and 0 x infinity is NaN. Here
+    an unnormalized normal (0, 0, 3) gives n.h of about 2.96, and 2.96^128 is about 1e60."""
+    light = Light(position=(0.0, 0.0, 0.0, 1.0), spot_direction=(0.0, 0.0, -1.0),
+                  spot_cutoff=3.0)
+    material = Material(specular=(1.0, 1.0, 1.0, 1.0), shininess=128.0)
+    model = LightModel(normalize=False)
+    pos, nrm = [[1.0, 0.0, -3.0]], [[0.0, 0.0, 3.0]]
+    assert np.isnan(mesa_colors(pos, nrm, light, material, model)[0, :3]).all()
+    # The spec policy (0 x anything = 0, §2.14.1.11) keeps GL's answer: the scene colour.
+    np.testing.assert_allclose(gl_light_colors(pos, nrm, light, material, model)[0, :3],
+                               0.04, atol=1e-6)
+    eq = fixed_function(np.array(pos), np.array(nrm), [light], material, model)
+    np.testing.assert_allclose(eq.color[0, :3], 0.04, atol=1e-12)
+
+
 @pytest.mark.parametrize("kind", [k for k, d in DEPARTURES.items() if d.departure])
 def test_each_departure_scene_passes_with_the_departure_named(kind: str) -> None:
     scene = load_scene(SPEC / f"{kind}.toml")
@@ -313,7 +330,8 @@ def test_each_departure_scene_passes_with_the_departure_named(kind: str) -> None
     for note in (n for n in report.notes if n.kind == kind):
         assert f"vertex {note.vertex}" in summary
         # Mesa's colour differs from the program's, and the program's is the equation's.
-        assert np.abs(np.subtract(note.witness, note.program)).max() > 1e-3
+        apart = np.abs(np.subtract(note.witness, note.program))
+        assert (np.isnan(apart) | (apart > 1e-3)).any()
         np.testing.assert_allclose(note.program, note.expected, atol=1e-4)
     # Against the equation alone the same program passes with nothing to note.
     plain = validate_lighting(scene)

@@ -242,6 +242,9 @@ EXAMPLES: Final = 8
 #: the departures are looked for even within tolerance.
 _NOTEWORTHY: Final = 1e-4
 
+#: ln(FLT_MAX): a power whose logarithm is past it is infinite in float32.
+_LOG_FLT_MAX: Final = math.log(float(np.finfo(np.float32).max))
+
 #: Where two float64 readings of a threshold (n.VP = 0, the cone's edge) count as on it: a few
 #: float32 roundings of values of order 1.
 _ON_THRESHOLD: Final = 1e-5
@@ -267,6 +270,10 @@ DEPARTURES: Final[dict[str, Departure]] = {d.key: d for d in (
     Departure("spot_cutoff", "a vertex exactly on a spotlight's cutoff",
               "dark: its cone test is strict (cos > cos(cutoff))",
               "lit: inside the cone where -VP.s >= cos(cutoff)", True),
+    Departure("overflow", "a highlight past float32's range (n.h > 1 from an unnormalized "
+              "normal, a high shininess) times a spotlight's or attenuation's 0",
+              "NaN: its power overflows to infinity and 0 x infinity is NaN",
+              "the real product: 0 where the spot factor is 0", True),
     Departure("threshold", "n.VP or the cone test within rounding of its threshold",
               "the other side of the switch", "either side is right at float32 precision",
               False),
@@ -362,11 +369,10 @@ class LightingReport:
             f"  against {self.witness}",
             f"  max error {self.max_error:.3g}, mean error {self.mean_error:.3g} "
             f"(colours clamped to [0, 1]; tolerance per vertex up to {self.max_tolerance:.3g})",
-            f"  {'worst' if not self.passed else 'largest error'}"
-            + (" outside the notes below" if self.note_counts else "")
-            + f"{'' if not self.passed else ' at'} vertex {w.vertex}"
+            f"  {'worst' if not self.passed else 'largest error at'} vertex {w.vertex}"
             + self._where(w.object_index, w.object_name)
-            + f" (o[{w.output}]): error {w.error:.3g}, tolerance {w.tolerance:.3g}",
+            + f" (o[{w.output}])" + (" outside the notes below" if self.note_counts else "")
+            + f": error {w.error:.3g}, tolerance {w.tolerance:.3g}",
             f"    object position {_vec(w.position)}, normal {_vec(w.normal)}",
             f"    eye position {_vec(w.eye_position)}, eye normal {_vec(w.eye_normal)}",
             f"    n.VP {_vec(w.n_dot_vp)}, n.h {_vec(w.n_dot_h)}",
@@ -501,12 +507,15 @@ def _explain(scene: Scene, obj_index: int, out: str, idx: np.ndarray, ref: Verte
     eye_p = pos @ mv[:3, :3].T + mv[:3, 3]
     kinds = [""] * len(idx)
 
+    bar = tol.max(axis=1)
+
     def matches(predicted: np.ndarray) -> np.ndarray:
-        # The departure changes the colour here, and Mesa's is the departure's, to float32
-        # noise (not to the tolerance, which at a switch admits either side).
-        shows = _clamped_ratio(predicted, expected, tol)[0].max(axis=1) > _NOTEWORTHY
-        return np.asarray(shows & (_clamped_ratio(witness, predicted, tol)[0].max(axis=1)
-                                   <= _NOTEWORTHY))
+        # Mesa's colour is the departure's: within rounding of it (or float32 noise, where a
+        # switch's tolerance admits either side) and nearer to it than to the spec's, which
+        # the departure must move.
+        shift = _clamped_ratio(predicted, expected, tol)[0].max(axis=1)
+        off = _clamped_ratio(witness, predicted, tol)[0].max(axis=1)
+        return np.asarray((off <= np.maximum(bar, _NOTEWORTHY)) & (2 * off < shift))
 
     none = LightModel(ambient=(0.0, 0.0, 0.0, 0.0), local_viewer=lm.local_viewer,
                       two_sided=lm.two_sided, normalize=lm.normalize)
@@ -528,6 +537,10 @@ def _explain(scene: Scene, obj_index: int, out: str, idx: np.ndarray, ref: Verte
             vp = raw / np.where(d > 0, d, 1.0)[:, None]
         x = ref.n_dot_vp[idx, k]
         found["threshold"] |= np.abs(x) <= _ON_THRESHOLD
+        y = np.maximum(ref.n_dot_h[idx, k], 0.0)
+        with np.errstate(divide="ignore"):
+            huge = (x > 0) & (m.shininess * np.log(np.where(y > 0, y, 1.0)) > _LOG_FLT_MAX)
+        found["overflow"] |= huge & ~np.isfinite(witness[:, :3]).all(axis=1)
         attenuated = not light.infinite and tuple(light.attenuation) != (1.0, 0.0, 0.0)
         if m.shininess == 0 and (light.spot or attenuated):
             # Mesa: the highlight scaled by (n.VP)^(n.VP) where GL has max(n.h, 0)^0 = 1.
@@ -547,7 +560,7 @@ def _explain(scene: Scene, obj_index: int, out: str, idx: np.ndarray, ref: Verte
             on_edge = gap <= 4 * EPS32
             found["spot_cutoff"] |= on_edge & matches(unlit)
             found["threshold"] |= gap <= _ON_THRESHOLD
-    for key in ("degenerate", "shininess_zero", "spot_cutoff", "threshold"):
+    for key in ("degenerate", "overflow", "shininess_zero", "spot_cutoff", "threshold"):
         for i in np.flatnonzero(found[key]):
             kinds[i] = kinds[i] or key
     return kinds
@@ -584,8 +597,11 @@ def _judge(t: _Tally, scene: Scene, index: int, out: str, prog: np.ndarray,
                 continue
             excused[i] = True
             if beyond[i]:
+                # Excused: drawn at the tolerance, not beyond it; Mesa's NaN (infinitely far)
+                # counts as the most two clamped colours can differ, 1.
                 beyond[i] = False
-                tol[i] = err[i]  # excused: drawn at the tolerance, not beyond it
+                err[i] = min(err[i], 1.0)
+                tol[i] = err[i]
                 ratio[i] = 1.0
             t.counts[kind] = t.counts.get(kind, 0) + 1
             if sum(n.kind == kind for n in t.notes) < EXAMPLES:

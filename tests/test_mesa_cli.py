@@ -96,6 +96,19 @@ def test_a_broken_program_exits_1_with_vertices_named(tmp_path: Path,
     assert code == 1 and "FAIL: beyond tolerance against the equation and Mesa" in out
 
 
+def test_an_error_image_against_mesa(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                    ) -> None:
+    """A departure's vertices are drawn at their tolerance (yellow), not beyond it (red)."""
+    out_png = tmp_path / "err.png"
+    code, out, _ = run(["validate-lighting", str(ROOT / "spec" / "mesa" / "shininess_zero.toml"),
+                        "--against", "mesa", "--error-image", str(out_png)], capsys)
+    assert code == 0 and f"wrote {out_png}" in out
+    image = np.asarray(Image.open(out_png).convert("RGB")).astype(int)
+    red = (image[..., 0] > 200) & (image[..., 1] < 50) & (image[..., 2] < 50)
+    yellow = (image[..., 0] > 200) & (image[..., 1] > 180) & (image[..., 2] < 50)
+    assert yellow.any() and not red.any()
+
+
 def test_a_sweep_is_judged_against_the_equation(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run(["validate-lighting", str(SCENES), "--against", "mesa"], capsys)
     assert code == 2

@@ -6,8 +6,12 @@ program against it.
   the equation from the spec's precision clauses (`vpasm.verify.tolerance`'s EPS32, RCP_REL,
   APPX);
 * `validate_lighting`: runs a scene's program and compares o[COL0] and, with two-sided
-  lighting, o[BFC0]; `LightingReport.summary()` is the text `vpasm validate-lighting` prints;
-  `lecture_validation_summary` is the main job's.
+  lighting, o[BFC0], with a witness: the equation (``against="equation"``) or OpenGL's own
+  fixed-function lighting on Mesa (``against="mesa"``, `vpasm.verify.mesa`), where Mesa's
+  known departures from the GL spec (`DEPARTURES`, spec/MESA.md) are named at their vertices
+  and not failed; `validate_lighting_both` judges one run by both. `LightingReport.summary()`
+  is the text `vpasm validate-lighting` prints; `lecture_validation_summary` is the main
+  job's; `compare_with_mesa` the three panels of `vpasm render --compare mesa`.
 
 The scene's terms (`Light`, `Material`, `LightModel`) are `vpasm.scene.terms`'; everything is in
 eye space, as there.

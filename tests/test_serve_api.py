@@ -26,6 +26,8 @@ from vpasm.serve.exercises import EXERCISES
 
 LECTURE = (PROGRAMS / "lecture_lighting.vp").read_text()
 STATIC = ROOT / "vpasm" / "serve" / "static"
+#: What the page says its bodies are (anything else is refused, 415).
+JSON = {"content-type": "application/json"}
 
 
 @pytest.fixture(scope="module")
@@ -151,12 +153,12 @@ def test_format_is_vpasm_fmt(client: TestClient) -> None:
 ])
 def test_bad_bodies_get_one_json_error(client: TestClient, body: bytes, status: int,
                                        says: str) -> None:
-    r = client.post("/api/check", content=body)
+    r = client.post("/api/check", content=body, headers=JSON)
     assert says in bad(r, status)
 
 
 def test_a_body_over_the_limit_is_refused_by_its_length(client: TestClient) -> None:
-    r = client.post("/api/check", content=b" " * (core.MAX_BODY + 1))
+    r = client.post("/api/check", content=b" " * (core.MAX_BODY + 1), headers=JSON)
     assert str(core.MAX_BODY) in bad(r, 413)
 
 

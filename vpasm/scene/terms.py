@@ -25,10 +25,17 @@ __all__ = ["Camera", "LectureTerms", "Light", "LightModel", "Material", "Vec3", 
 def unit(v: object) -> np.ndarray:
     """``v`` scaled to length 1 (float64); ValueError for a zero or non-finite vector."""
     a = np.asarray(v, dtype=np.float64)
-    norm = np.linalg.norm(a)
-    if not np.isfinite(norm) or norm == 0:
+    if not np.isfinite(a).all():
         raise ValueError(f"direction {a.tolist()} has no length")
-    return a / norm
+    big = float(np.max(np.abs(a), initial=0.0))
+    if big == 0:
+        raise ValueError(f"direction {a.tolist()} has no length")
+    if not 1e-150 < big < 1e150:
+        # The squares would overflow (1e300) or underflow (1e-320) in float64: divide by the
+        # largest component first (exact: the result lies in [1, sqrt(n)] in length). Inside
+        # this range the sum of squares is exact enough, and the bits stay as they were.
+        a = a / big
+    return a / np.linalg.norm(a)
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,12 @@ the app turns into a JSON error.
 
 Nothing is written anywhere but the `Workspace`, a temporary folder: a scene file names its
 program by path, so the editor's text is written there for the scene reader to read.
+
+A long computation (`render`, `pick`) passes checkpoints (`Work.check`): between its stages and
+between the chunks of `CHUNK` vertices it runs the program over, so that the server can stop it
+when its client has gone or its time is up; and it draws through `Work.gl`, which the server
+points at the one thread its GL context lives on. The default `Work` checks nothing and draws
+on the caller's thread.
 """
 
 from __future__ import annotations
@@ -27,11 +33,11 @@ import tempfile
 import time
 import tomllib
 import weakref
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Any, Final
+from typing import Any, Final, TypeVar
 
 import numpy as np
 
@@ -40,12 +46,13 @@ from .. import format as format_program
 from .. import parse, trace
 from .._io import shipped, write_atomic
 from ..asm.analysis import live_masks, usage
-from ..asm.errors import Diagnostic, InputError
+from ..asm.errors import Diagnostic, InputError, VPError
 from ..asm.ir import Program
 from ..asm.isa import ATTRIB_CANONICAL, OUTPUT_INDEX
 from ..asm.printer import format_instruction, format_src
-from ..scene.files import SCENES, Scene, scene_from_dict
-from ..scene.render import error_image, render_scene
+from ..scene.files import SCENES, Scene, SceneObject, scene_from_dict
+from ..scene.meshes import Mesh
+from ..scene.render import DrawItem, error_image, rasterize
 from ..scene.terms import LectureTerms
 
 #: The largest request body the server reads (bytes), and the longest program text (characters):
@@ -64,6 +71,9 @@ VIEWS: Final = ("color", "difference")
 PAGE: Final = "page"
 #: The I_l of the second panel, where the lecture's k_d I_l no longer saturates on its own.
 HIGHLIGHT_I_L: Final = 1.0
+#: Vertices per run of the program between two checkpoints (a depth-7 sphere is 12 chunks).
+CHUNK: Final = 16384
+T = TypeVar("T")
 
 
 class RequestError(InputError):
@@ -72,6 +82,30 @@ class RequestError(InputError):
 
 class TooLarge(RequestError):
     """A request over one of the size limits (HTTP 413)."""
+
+
+class TimeLimit(VPError):
+    """A computation that ran past the server's time limit and was stopped (HTTP 503)."""
+
+
+class Abandoned(Exception):
+    """The client went away: the computation was stopped (nobody is told)."""
+
+
+class Work:
+    """The checkpoints of one long computation (see the module's docstring): this one checks
+    nothing and runs GL calls on the caller's thread."""
+
+    def check(self) -> None:
+        """Raise `Abandoned` or `TimeLimit` when the computation is to stop."""
+
+    def gl(self, fn: Callable[..., T], *args: Any) -> T:
+        """``fn(*args)`` on the thread GL may be used on."""
+        self.check()
+        return fn(*args)
+
+
+INLINE: Final = Work()
 
 
 # --------------------------------------------------------------------------------------------
@@ -160,9 +194,14 @@ def _choice(doc: dict[str, Any], key: str, choices: tuple[str, ...]) -> str:
 def _number(value: Any, what: str, lo: float, hi: float) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise RequestError(f"{what}: expected a number, got {_kind(value)}")
-    if not (math.isfinite(value) and lo <= value <= hi):
-        raise RequestError(f"{what}: expected a number {lo:g} to {hi:g}, got {value!r}")
-    return float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer past float64's range
+        number = math.inf
+    if not (math.isfinite(number) and lo <= number <= hi):
+        raise RequestError(f"{what}: expected a number {lo:g} to {hi:g}, got "
+                           f"{value!r:.40}")
+    return number
 
 
 @dataclass(frozen=True)
@@ -225,6 +264,10 @@ def build_scene(ws: Workspace, req: SceneRequest) -> Scene:
     if req.light is not None:
         data["light"] = {**data["light"], "direction": req.light}
     data["render"] = {**data.get("render", {}), "size": [req.size, req.size]}
+    if _SURROGATE.search(req.source):
+        # A lone surrogate cannot be written as UTF-8: the assembler names it (bad-character)
+        # as `check` does, before there is any file.
+        parse(req.source, "program.vp")
     folder = ws.program_folder()
     try:
         write_atomic(folder / "program.vp", req.source.encode("utf-8", "surrogateescape"))
@@ -264,15 +307,23 @@ def programs() -> dict[str, Any]:
 
 _LINES = re.compile(r"\r\n|\r|\n")  # where the assembler counts lines (§2.14.1.7)
 _TOKEN = re.compile(r"[^\s,;]+")
+_SURROGATE = re.compile("[\ud800-\udfff]")
 
 
-def diagnostic_json(d: Diagnostic, source: str) -> dict[str, Any]:
+def diagnostic_json(d: Diagnostic, source: str | Sequence[str]) -> dict[str, Any]:
     """A diagnostic with ``length``: how many characters from its column the page underlines
-    (the token there, up to a space, comma or semicolon; 0 past the end of the line)."""
-    lines = _LINES.split(source)
+    (the token there, up to a space, comma or semicolon; 0 past the end of the line).
+    ``source``: the program text, or its lines already split (`diagnostics_json`)."""
+    lines = _LINES.split(source) if isinstance(source, str) else source
     line = lines[d.line - 1] if 1 <= d.line <= len(lines) else ""
     m = _TOKEN.match(line, max(d.column - 1, 0))
     return {**d.as_dict(), "length": len(m.group()) if m else 0}
+
+
+def diagnostics_json(found: Sequence[Diagnostic], source: str) -> list[dict[str, Any]]:
+    """`diagnostic_json` of each, the source split into lines once for all of them."""
+    lines = _LINES.split(source) if found else []
+    return [diagnostic_json(d, lines) for d in found]
 
 
 def feeds(program: Program) -> dict[str, list[str]]:
@@ -289,7 +340,7 @@ def check(doc: Any) -> dict[str, Any]:
     source = source_of(doc)
     found = check_program(source, "program.vp")
     out: dict[str, Any] = {"ok": not any(d.severity == "error" for d in found),
-                           "diagnostics": [diagnostic_json(d, source) for d in found]}
+                           "diagnostics": diagnostics_json(found, source)}
     if out["ok"]:
         program = parse(source, "program.vp")
         out["instructions"] = [{"line": ins.span.line, "text": format_instruction(ins)}
@@ -309,6 +360,58 @@ def fmt(doc: Any) -> dict[str, Any]:
 # --------------------------------------------------------------------------------------------
 # the scene view
 # --------------------------------------------------------------------------------------------
+
+
+def chunks(obj: SceneObject) -> list[SceneObject]:
+    """``obj`` cut into objects of at most `CHUNK` vertices (the same placement; no
+    triangles): a vertex program runs each vertex on its own, so running the pieces gives the
+    values running the whole gives."""
+    mesh, n = obj.mesh, obj.mesh.vertex_count
+    if n <= CHUNK:
+        return [obj]
+    none = np.zeros((0, 3), np.int32)
+    return [dataclasses.replace(
+        obj, mesh=Mesh(mesh.positions[a:a + CHUNK], mesh.normals[a:a + CHUNK], none, mesh.name),
+        colors=None if obj.colors is None else obj.colors[a:a + CHUNK])
+        for a in range(0, n, CHUNK)]
+
+
+def run_object(scene: Scene, obj: SceneObject, numerics: str,
+               outputs: Sequence[str] | None = None, work: Work = INLINE
+               ) -> dict[str, np.ndarray]:
+    """`Scene.run` over ``obj``, a chunk at a time with a checkpoint before each."""
+    parts = []
+    for part in chunks(obj):
+        work.check()
+        parts.append(scene.run(part, numerics=numerics, outputs=outputs))
+    if len(parts) == 1:
+        return parts[0]
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def draw(scene: Scene, outputs: Sequence[Mapping[str, np.ndarray]],
+         shading: str | None = None) -> np.ndarray:
+    """The picture `vpasm.scene.render.render_scene` draws from the outputs of each object:
+    o[COL0] (black where the program writes none), o[BFC0] on back faces for a two-sided
+    light model."""
+    two_sided = scene.light_model.two_sided
+    items = []
+    for obj, result in zip(scene.objects, outputs, strict=True):
+        n = obj.mesh.vertex_count
+        front = result.get("COL0", np.tile(np.array([0, 0, 0, 1], np.float32), (n, 1)))
+        items.append(DrawItem(result["HPOS"], front, obj.mesh.indices, shading or obj.shading,
+                              result.get("BFC0") if two_sided else None))
+    r = scene.render
+    return rasterize(items, r.size, background=r.background, provoking_vertex=r.provoking_vertex,
+                     cull=r.cull, two_sided=two_sided, samples=r.samples)
+
+
+def render_panel(scene: Scene, numerics: str, shading: str, work: Work = INLINE
+                 ) -> tuple[np.ndarray, list[dict[str, np.ndarray]]]:
+    """The scene's picture and each object's outputs: the vertex stage here, a chunk at a
+    time, the drawing on GL's thread."""
+    outputs = [run_object(scene, obj, numerics, work=work) for obj in scene.objects]
+    return work.gl(draw, scene, outputs, shading), outputs
 
 
 def png_data_url(image: np.ndarray) -> str:
@@ -373,8 +476,8 @@ class _Shares:
     tolerances: tuple[tuple[str, np.ndarray], ...]
 
 
-def difference(scene: Scene, numerics: str, got: Mapping[str, np.ndarray]
-               ) -> tuple[np.ndarray, dict[str, Any]]:
+def difference(scene: Scene, numerics: str, got: Mapping[str, np.ndarray],
+               work: Work = INLINE) -> tuple[np.ndarray, dict[str, Any]]:
     """The heat map of o[COL0] under ``numerics`` against ``exact``: each vertex's largest
     |difference| over the bound `vpasm.verify.tolerance.output_bounds` puts on one side's
     distance from the exact value (blue none, yellow the whole envelope, red beyond)."""
@@ -385,16 +488,20 @@ def difference(scene: Scene, numerics: str, got: Mapping[str, np.ndarray]
         raise InputError("the difference view compares o[COL0], which this program never "
                          "writes")
     obj = scene.objects[0]
-    exact = scene.run(obj, numerics="exact", outputs=["COL0"])["COL0"]
-    inputs = prepare(scene.program, scene.vertex_attributes(obj), scene.constants(obj),
-                     ["COL0"], "exact", obj.mesh.vertex_count)
-    side = output_bounds(inputs)[0][OUTPUT_INDEX["COL0"]] / 2.0
+    exact = run_object(scene, obj, "exact", ["COL0"], work)["COL0"]
+    constants, sides = scene.constants(obj), []
+    for part in chunks(obj):
+        work.check()
+        inputs = prepare(scene.program, scene.vertex_attributes(part), constants, ["COL0"],
+                         "exact", part.mesh.vertex_count)
+        sides.append(output_bounds(inputs)[0][OUTPUT_INDEX["COL0"]])
+    side = np.concatenate(sides) / 2.0
     with np.errstate(all="ignore"):
         diff = np.abs(got["COL0"].astype(np.float64) - exact)[:, :3]
         share = np.where(diff == 0, 0.0, diff / side[:, :3])
     share = np.where(np.isnan(share), np.inf, share).max(axis=1)
     n = share.shape[0]
-    image = error_image(scene, _Shares((("COL0", share),), (("COL0", np.ones(n)),)))
+    image = work.gl(error_image, scene, _Shares((("COL0", share),), (("COL0", np.ones(n)),)))
     finite = diff[np.isfinite(diff)]
     worst = int(np.argmax(share)) if n else None
     stats = {"numerics": numerics, "max_abs": float(finite.max()) if finite.size else 0.0,
@@ -404,31 +511,32 @@ def difference(scene: Scene, numerics: str, got: Mapping[str, np.ndarray]
     return image, stats
 
 
-def render(ws: Workspace, doc: Any) -> dict[str, Any]:
-    """The scene view: the program over the sphere, drawn by `render_scene` (and at
+def render(ws: Workspace, doc: Any, work: Work = INLINE) -> dict[str, Any]:
+    """The scene view: the program over the sphere, drawn as `render_scene` draws it (and at
     `HIGHLIGHT_I_L`), or the heat map against exact."""
     started = time.perf_counter()
     req = SceneRequest.from_json(doc)
     scene = build_scene(ws, req)
-    result = render_scene(scene, numerics=req.numerics, shading=req.shading)
-    outputs = result.outputs[0]
-    out: dict[str, Any] = {"request": req.as_json(), "size": list(result.image.shape[1::-1]),
+    image, (outputs,) = render_panel(scene, req.numerics, req.shading, work)
+    out: dict[str, Any] = {"request": req.as_json(), "size": list(image.shape[1::-1]),
                            "vertices": scene.objects[0].mesh.vertex_count,
                            "outputs": list(scene.outputs)}
     if req.view == "difference":
-        image, stats = difference(scene, req.numerics, outputs)
+        image, stats = difference(scene, req.numerics, outputs, work)
         out["panels"] = [{"title": f"|{req.numerics} − exact| over the spec's envelope",
                           "image": png_data_url(image)}]
         out["difference"] = stats
         out["compute_ms"] = 1000 * (time.perf_counter() - started)
         return out
     panels = [{"title": f"I_l = {scene.lights[0].diffuse[0]:g}",
-               "image": png_data_url(result.image), "clip": clipping(scene, outputs)}]
+               "image": png_data_url(image), "clip": clipping(scene, outputs)}]
     if req.highlight:
+        work.check()
         second = with_intensity(scene, HIGHLIGHT_I_L)
-        r2 = render_scene(second, numerics=req.numerics, shading=req.shading)
-        panels.append({"title": f"I_l = {HIGHLIGHT_I_L:g}", "image": png_data_url(r2.image),
-                       "clip": clipping(second, r2.outputs[0])})
+        image2, (outputs2,) = render_panel(second, req.numerics, req.shading, work)
+        work.check()
+        panels.append({"title": f"I_l = {HIGHLIGHT_I_L:g}", "image": png_data_url(image2),
+                       "clip": clipping(second, outputs2)})
     out["panels"] = panels
     out["compute_ms"] = 1000 * (time.perf_counter() - started)  # the server's share of a round trip
     return out
@@ -484,7 +592,7 @@ def nearest_vertex(hpos: np.ndarray, indices: np.ndarray, size: tuple[int, int],
     return int(near[np.argmin(ndc[near, 2])])
 
 
-def pick(ws: Workspace, doc: Any) -> dict[str, Any]:
+def pick(ws: Workspace, doc: Any, work: Work = INLINE) -> dict[str, Any]:
     """The vertex nearest the clicked pixel, its inputs and its `trace`, with the live masks of
     each instruction towards each output (the contributing instructions)."""
     doc = json_object(doc)
@@ -496,7 +604,8 @@ def pick(ws: Workspace, doc: Any) -> dict[str, Any]:
     y = _number(doc["y"], "y", 0.0, float(req.size))
     scene = build_scene(ws, req)
     obj = scene.objects[0]
-    hpos = scene.run(obj, numerics=req.numerics, outputs=["HPOS"])["HPOS"]
+    hpos = run_object(scene, obj, req.numerics, ["HPOS"], work)["HPOS"]
+    work.check()
     vertex = nearest_vertex(hpos, obj.mesh.indices, scene.render.size, x, y)
     if vertex is None:
         raise InputError("no vertex of the sphere is in front of the camera: the program's "
@@ -530,7 +639,9 @@ def pick(ws: Workspace, doc: Any) -> dict[str, Any]:
             "steps": rows, "feeds": feeds(scene.program)}
 
 
-__all__ = ["MAX_BODY", "MAX_DEPTH", "MAX_SOURCE", "MAX_VERTICES", "RequestError", "SceneRequest",
-           "TooLarge", "Workspace", "build_scene", "check", "diagnostic_json", "difference",
-           "feeds", "fmt", "json_object", "lecture_defaults", "nearest_vertex", "only_keys",
-           "pick", "programs", "render", "source_of", "with_intensity"]
+__all__ = ["CHUNK", "INLINE", "MAX_BODY", "MAX_DEPTH", "MAX_SOURCE", "MAX_VERTICES", "Abandoned",
+           "RequestError", "SceneRequest", "TimeLimit", "TooLarge", "Work", "Workspace",
+           "build_scene", "check", "chunks", "diagnostic_json", "diagnostics_json", "difference",
+           "draw", "feeds", "fmt", "json_object", "lecture_defaults", "nearest_vertex",
+           "only_keys", "pick", "programs", "render", "render_panel", "run_object", "source_of",
+           "with_intensity"]

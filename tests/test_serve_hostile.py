@@ -2,21 +2,22 @@
 is walked with a table of bodies no page sends (integers of thousands of digits, numbers past
 float64's range, lone surrogates in every text field and key, wrong shapes and types) and
 answers each with a JSON 4xx, never a 500; the light directions whose length overflows or
-underflows in float64 render as the direction they point in."""
+underflows in float64 render as the direction they point in. Asked of ``vpasm serve`` in a
+process of its own (`test_serve_http.Server`), as a user's browser or script would."""
 
 from __future__ import annotations
 
+import http.client
 import json
 from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from conftest import PROGRAMS
-from starlette.testclient import TestClient
-from test_serve_http import png_pixels
-
-from vpasm.serve import app as serve_app
+from test_serve_http import Server, png_pixels
 
 LECTURE = (PROGRAMS / "lecture_lighting.vp").read_text()
 JSON = {"content-type": "application/json"}
@@ -25,11 +26,43 @@ BIG_INT = "7" * 5000  # past json.loads' 4300-digit conversion limit
 HUGE_INT = "1" + "0" * 400  # 10**400: an int Python has, no float can hold
 
 
+@dataclass
+class Answer:
+    status_code: int
+    headers: dict[str, str]
+    text: str
+
+    def json(self) -> Any:
+        return json.loads(self.text)
+
+
+class Client:
+    """Raw bodies to the server, each on a connection of its own."""
+
+    def __init__(self, server: Server) -> None:
+        self.server = server
+
+    def request(self, method: str, route: str, content: bytes | None = None,
+                headers: dict[str, str] | None = None) -> Answer:
+        conn = http.client.HTTPConnection(self.server.host, self.server.port, timeout=120)
+        try:
+            conn.request(method, route, content, headers or {})
+            r = conn.getresponse()
+            return Answer(r.status, {k.lower(): v for k, v in r.getheaders()},
+                          r.read().decode("utf-8"))
+        finally:
+            conn.close()
+
+    def post(self, route: str, content: bytes, headers: dict[str, str]) -> Answer:
+        return self.request("POST", route, content, headers)
+
+
 @pytest.fixture(scope="module")
-def client() -> Iterator[TestClient]:
-    with TestClient(serve_app.create_app(), base_url="http://127.0.0.1",
-                    raise_server_exceptions=False) as c:
-        yield c
+def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Client]:
+    server = Server(Path(tmp_path_factory.mktemp("serve")))
+    yield Client(server)
+    server.stop()
+    assert "Traceback" not in "".join(server.output)
 
 
 def raw(template: str, **values: Any) -> bytes:
@@ -106,7 +139,7 @@ CASES += [("/api/exercises/%ED%A0%80", "a surrogate's UTF-8 bytes as the exercis
 
 @pytest.mark.parametrize(("route", "name", "body"), CASES,
                          ids=[f"{r} {n}" for r, n, _ in CASES])
-def test_no_hostile_body_is_a_500(client: TestClient, route: str, name: str,
+def test_no_hostile_body_is_a_500(client: Client, route: str, name: str,
                                   body: bytes) -> None:
     r = client.post(route, content=body, headers=JSON)
     assert r.headers["content-type"].startswith("application/json"), r.text
@@ -119,13 +152,13 @@ def test_no_hostile_body_is_a_500(client: TestClient, route: str, name: str,
 
 @pytest.mark.parametrize("route", ["/api/defaults", "/api/programs", "/api/exercises",
                                    "/api/status"])
-def test_the_get_routes_ignore_a_hostile_body_and_query(client: TestClient, route: str) -> None:
+def test_the_get_routes_ignore_a_hostile_body_and_query(client: Client, route: str) -> None:
     r = client.request("GET", route + "?x=" + "9" * 5000 + "&%ED%A0%80=1",
                        content=BIG_INT.encode(), headers=JSON)
     assert r.status_code == 200 and r.json()
 
 
-def test_numbers_past_float64_are_named(client: TestClient) -> None:
+def test_numbers_past_float64_are_named(client: Client) -> None:
     def says(body: bytes) -> str:
         r = client.post("/api/render", content=body, headers=JSON)
         assert r.status_code == 400, r.text
@@ -140,7 +173,7 @@ def test_numbers_past_float64_are_named(client: TestClient) -> None:
 
 
 def test_a_lone_surrogate_is_the_assemblers_bad_character_on_every_route(
-        client: TestClient) -> None:
+        client: Client) -> None:
     for route, extra in (("/api/check", {}), ("/api/render", SMALL),
                          ("/api/pick", {**SMALL, "x": 5, "y": 5}), ("/api/format", {})):
         body = json.dumps({"source": "!!VP1.0\n\ud800\nEND", **extra}).encode()
@@ -158,12 +191,12 @@ def test_a_lone_surrogate_is_the_assemblers_bad_character_on_every_route(
 @pytest.mark.parametrize("light", [[1e300, 0, 0], [1e-320, 0, 0], [1e308, 1e308, 1e308],
                                    [-1e-310, 1e-310, 0]])
 def test_a_light_whose_length_overflows_or_underflows_is_its_direction(
-        client: TestClient, light: list[float]) -> None:
+        client: Client, light: list[float]) -> None:
     """The light's length in float64 overflows (1e300 squared) or underflows (1e-320): the
     picture is the one for the same direction written with ordinary numbers."""
     def picture(direction: list[float]) -> np.ndarray:
         r = client.post("/api/render", content=json.dumps(
-            {"source": LECTURE, "light": direction, **SMALL, "depth": 3}), headers=JSON)
+            {"source": LECTURE, "light": direction, **SMALL, "depth": 3}).encode(), headers=JSON)
         assert r.status_code == 200, r.text
         return png_pixels(r.json()["panels"][0]["image"])
 

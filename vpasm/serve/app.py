@@ -30,11 +30,12 @@ import signal
 import socket
 import sys
 import threading
+import time
 import webbrowser
 from collections import Counter
 from collections.abc import AsyncIterator, Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Any, Final
+from typing import Any, ClassVar, Final
 from urllib.parse import quote
 
 from starlette.applications import Starlette
@@ -49,7 +50,7 @@ from .._io import json_text
 from ..asm.errors import InputError, ProgramError, VPError
 from . import core, exercises
 from .core import MAX_BODY, TooLarge, Workspace
-from .work import CHEAP, HEAVY, Busy, Pool, gl_thread
+from .work import CHEAP, HEAVY, NICER, Busy, Pool, gl_thread
 
 STATIC: Final = Path(__file__).resolve().parent / "static"
 #: The names a browser may call a server on the loopback interface by. Any other Host header
@@ -354,7 +355,8 @@ def create_app(workspace: Workspace | None = None,
     heavy = workers or heavy_workers()
     pools = {CHEAP: Pool(CHEAP, 2, max_waiting=256, per_client=32, limit=None),
              # Room for a class of 30 with a request or two each in the queue.
-             HEAVY: Pool(HEAVY, heavy, max_waiting=64, per_client=4, limit=time_limit)}
+             HEAVY: Pool(HEAVY, heavy, max_waiting=64, per_client=4, limit=time_limit,
+                         nicer=NICER)}
     refused: Counter[str] = Counter()
 
     @contextlib.asynccontextmanager
@@ -487,15 +489,25 @@ def _http_protocol() -> type:
 
     class Protocol(H11Protocol):  # type: ignore[misc]
         _timer: asyncio.TimerHandle | None = None
+        _refused = False
+        _logged: ClassVar[list[float]] = [0.0]  # the last refusal logged (one a second)
 
         def connection_made(self, transport: Any) -> None:
             super().connection_made(transport)
-            if len(self.connections) > MAX_CONNECTIONS:
-                log.warning("%d connections open: one more refused", len(self.connections))
-                _answer(self, 503, b"Service Unavailable", f"the server has "
-                        f"{MAX_CONNECTIONS} connections open; try again in a moment")
-                return
+            # Refused once it has sent its request (answered before, the client's request
+            # would meet a closed socket and the reset could lose the answer).
+            self._refused = len(self.connections) > MAX_CONNECTIONS
             self._arm()
+
+        def data_received(self, data: bytes) -> None:
+            if not self._refused:
+                super().data_received(data)
+                return
+            if time.monotonic() - self._logged[0] > 1.0:
+                self._logged[0] = time.monotonic()
+                log.warning("%d connections open: refusing more", len(self.connections))
+            _answer(self, 503, b"Service Unavailable", f"the server has {MAX_CONNECTIONS} "
+                    "connections open; try again in a moment")
 
         def _arm(self) -> None:
             if self._timer is not None:

@@ -41,7 +41,6 @@ from typing import Any, Final, TypeVar
 
 import numpy as np
 
-from .. import check as check_program
 from .. import format as format_program
 from .. import parse, trace
 from .._io import shipped, write_atomic
@@ -49,6 +48,7 @@ from ..asm.analysis import live_masks, usage
 from ..asm.errors import Diagnostic, InputError, VPError
 from ..asm.ir import Program
 from ..asm.isa import ATTRIB_CANONICAL, OUTPUT_INDEX
+from ..asm.parser import load
 from ..asm.printer import format_instruction, format_src
 from ..scene.files import SCENES, Scene, SceneObject, scene_from_dict
 from ..scene.meshes import Mesh
@@ -338,11 +338,11 @@ def check(doc: Any) -> dict[str, Any]:
     doc = json_object(doc)
     only_keys(doc, ("source",), "the request")
     source = source_of(doc)
-    found = check_program(source, "program.vp")
+    # One parse for both (`vpasm.check` and `vpasm.parse` are each this load).
+    program, found, _ = load(source, "program.vp", comments=False)
     out: dict[str, Any] = {"ok": not any(d.severity == "error" for d in found),
                            "diagnostics": diagnostics_json(found, source)}
-    if out["ok"]:
-        program = parse(source, "program.vp")
+    if out["ok"] and program is not None:
         out["instructions"] = [{"line": ins.span.line, "text": format_instruction(ins)}
                                for ins in program.instructions]
         out["feeds"] = feeds(program)

@@ -13,12 +13,18 @@ limit is checked too (`core.TimeLimit`).
 OpenGL calls go to the one GL thread (`gl_thread`): vpasm's headless context
 (`vpasm.sim.backends.glsl.shared_context`) is current only on the thread that made it, so the
 vertex stage runs on the workers and only the rasterizing is handed to that thread.
+
+On Linux the heavy workers and the GL thread (and so Mesa's rasterizer threads, which it
+starts) run at a lower CPU priority (`lower_priority`): when renders keep every core busy, the
+event loop and the cheap workers still get the CPU at once.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import os
+import sys
 import threading
 import time
 from collections import deque
@@ -45,10 +51,26 @@ class Busy(Exception):
         self.retry_after = retry_after
 
 
+#: How much lower (nice) the heavy threads run.
+NICER: Final = 10
+
+
+def lower_priority(by: int = NICER) -> None:
+    """Run the calling thread ``by`` nice levels lower (Linux only: there a thread has a
+    priority of its own; elsewhere setpriority would change the whole process)."""
+    if sys.platform == "linux" and by:
+        tid = threading.get_native_id()
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + by)
+        except OSError:  # not allowed here: the thread keeps the process's priority
+            pass
+
+
 @functools.cache
 def gl_thread() -> ThreadPoolExecutor:
-    """The one thread that makes and uses the process's GL context."""
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="vpasm-gl")
+    """The one thread that makes and uses the process's GL context (at a lower priority)."""
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="vpasm-gl",
+                              initializer=lower_priority)
 
 
 @dataclass(eq=False)
@@ -84,12 +106,19 @@ class Job(core.Work):
         self.check()
         return gl_thread().submit(fn, *args).result()
 
-    def run(self) -> None:
+    def run(self) -> tuple[Any, BaseException | None]:
+        """(the answer, None) or (None, the exception), for `answer`."""
         self.started = time.monotonic()
         try:
             self.check()
-            result = self.fn(*self.args, work=self) if self.takes_work else self.fn(*self.args)
+            return (self.fn(*self.args, work=self) if self.takes_work
+                    else self.fn(*self.args)), None
         except BaseException as exc:  # handed to whoever waits for the answer
+            return None, exc
+
+    def answer(self, outcome: tuple[Any, BaseException | None]) -> None:
+        result, exc = outcome
+        if exc is not None:
             self.future.set_exception(exc)
         else:
             self.future.set_result(result)
@@ -99,11 +128,11 @@ class Pool:
     """The workers of one cost class and their queue (see the module's docstring)."""
 
     def __init__(self, name: str, workers: int, *, max_waiting: int, per_client: int,
-                 limit: float | None) -> None:
+                 limit: float | None, nicer: int = 0) -> None:
         if workers < 1:
             raise ValueError(f"{name}: at least one worker, not {workers}")
         self.name, self.workers, self.max_waiting = name, workers, max_waiting
-        self.per_client, self.limit = per_client, limit
+        self.per_client, self.limit, self.nicer = per_client, limit, nicer
         self._lock = threading.Condition()
         self._queues: dict[str, deque[Job]] = {}
         self._turns: deque[str] = deque()  # clients with waiting jobs, in turn
@@ -111,7 +140,9 @@ class Pool:
         self._waiting = 0
         self._threads: list[threading.Thread] = []
         self._closed = False
-        self.counts = {"done": 0, "dropped": 0, "refused": 0, "running": 0}
+        #: done: answered; stopped: stopped at a checkpoint (client gone, or past the time
+        #: limit); dropped: never started (client gone); refused: `Busy`.
+        self.counts = {"done": 0, "stopped": 0, "dropped": 0, "refused": 0, "running": 0}
         self._seconds = 0.0  # time the finished jobs ran, for Retry-After
 
     def submit(self, client: str, fn: Callable[..., Any], *args: Any,
@@ -139,8 +170,8 @@ class Pool:
         return job
 
     def _retry_after(self) -> int:
-        done = self.counts["done"]
-        mean = self._seconds / done if done else 1.0
+        ran = self.counts["done"] + self.counts["stopped"]
+        mean = self._seconds / ran if ran else 1.0
         return max(1, math.ceil(mean * (self._waiting + 1) / self.workers))
 
     def _start_workers(self) -> None:
@@ -199,13 +230,16 @@ class Pool:
             del self._held[client]
 
     def _work(self) -> None:
+        lower_priority(self.nicer)
         while (job := self._take()) is not None:
-            job.run()
-            with self._lock:
+            outcome = job.run()
+            stopped = isinstance(outcome[1], core.Abandoned | core.TimeLimit)
+            with self._lock:  # counted before anyone is answered
                 self.counts["running"] -= 1
-                self.counts["done"] += 1
+                self.counts["stopped" if stopped else "done"] += 1
                 self._seconds += time.monotonic() - (job.started or time.monotonic())
                 self._release(job.client)
+            job.answer(outcome)
 
     def status(self) -> dict[str, Any]:
         with self._lock:
@@ -225,4 +259,4 @@ class Pool:
             job.drop()
 
 
-__all__ = ["CHEAP", "HEAVY", "Busy", "Job", "Pool", "gl_thread"]
+__all__ = ["CHEAP", "HEAVY", "NICER", "Busy", "Job", "Pool", "gl_thread", "lower_priority"]

@@ -111,6 +111,23 @@ def test_a_job_past_its_time_limit_stops_with_a_clear_error() -> None:
     pool.close()
 
 
+def test_held_workers_start_nothing_and_no_clock_runs_until_released() -> None:
+    pool = Pool("t", 1, max_waiting=10, per_client=10, limit=0.05)
+    ready = pool.hold()
+    started = threading.Event()
+
+    def go(work: core.Work) -> str:
+        started.set()
+        work.check()  # its clock started when it did
+        return "done"
+
+    job = pool.submit("a", go, takes_work=True)
+    assert not started.wait(0.2) and not job.future.done()  # 0.2 s: four time limits
+    ready.set()
+    assert job.future.result(WAIT) == "done"
+    pool.close()
+
+
 # --------------------------------------------------------------------------------- the app
 
 @pytest.fixture()

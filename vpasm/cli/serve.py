@@ -12,8 +12,9 @@ from .common import EXIT_OK
 def cmd_serve(args: argparse.Namespace, out: Console) -> int:
     from ..serve import serve
 
+    limit = {} if args.time_limit is None else {"time_limit": args.time_limit}
     serve(args.host, args.port, args.open, announce=lambda line: print(line, flush=True),
-          allow_hosts=args.allow_host, token=args.token, workers=args.workers)
+          allow_hosts=args.allow_host, token=args.token, workers=args.workers, **limit)
     return EXIT_OK
 
 
@@ -38,6 +39,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--workers", type=int, default=None, metavar="N",
                    help="threads that run renders and picks (default: one per CPU but one, "
                    "at most 4); checks and formatting have their own")
+    s.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
+                   help="how long one render or pick may run before it is stopped with an "
+                   "error (default 20)")
     s.add_argument("--open", action="store_true", help="open the page in the browser")
     s.set_defaults(func=cmd_serve)
 

@@ -78,7 +78,7 @@ COST: Final = {
 }
 #: Seconds a heavy request may run (it stops at its next checkpoint after), and a client may
 #: take to send its body.
-TIME_LIMIT: Final = 10.0
+TIME_LIMIT: Final = 20.0
 BODY_TIMEOUT: Final = 10.0
 #: The token's cookie, set when the page is opened with ``?token=`` (sent back by the browser
 #: to this host only; SameSite keeps other sites' pages from sending it).
@@ -438,14 +438,22 @@ def _private_caches(ws: Workspace) -> None:
         os.environ[name] = str(ws.root / sub)
 
 
-def _warm_up(ws: Workspace) -> None:
+def _warm_up(ws: Workspace, ready: threading.Event) -> None:
     """The first render compiles and loads what every later one reuses (and makes the GL
-    context on GL's thread): done before anyone waits for it, as the render workers do it
-    (a request that comes first waits for the compiled code, not for this)."""
+    context on GL's thread): done before anyone waits for it, the render workers held until
+    it is (``ready``), so that no request's time limit runs while it compiles. The other
+    policies and the difference view follow, the workers already at work."""
+    source = core.programs()["programs"][0]["text"]
     try:
-        core.render(ws, {"source": core.programs()["programs"][0]["text"]}, work=_OnGL())
+        core.render(ws, {"source": source}, work=_OnGL())
+        ready.set()
+        for numerics in core.NUMERICS:
+            core.render(ws, {"source": source, "depth": 0, "size": core.MIN_SIDE,
+                             "view": "difference", "numerics": numerics}, work=_OnGL())
     except Exception:  # the page will show whatever goes wrong on its own first render
         log.exception("warming up failed")
+    finally:
+        ready.set()
 
 
 class _OnGL(core.Work):
@@ -547,15 +555,18 @@ KEEP_ALIVE: Final = 5
 
 def serve(host: str = "127.0.0.1", port: int = 8000, open_browser: bool = False,
           announce: Callable[[str], None] = print, *, allow_hosts: Sequence[str] = (),
-          token: str | None = None, workers: int | None = None) -> None:
+          token: str | None = None, workers: int | None = None,
+          time_limit: float = TIME_LIMIT) -> None:
     """Run the page on ``host``:``port`` until interrupted; ``announce`` gets its address.
     ``allow_hosts``: more Host names to answer to (`allowed_hosts`); ``token``: what every
     API call must carry ('' makes one up), in the announced address; ``workers``: render
-    workers (default `heavy_workers`)."""
+    workers (default `heavy_workers`); ``time_limit``: seconds a render or pick may run."""
     import uvicorn
 
     if workers is not None and not 1 <= workers <= 64:
         raise InputError(f"--workers {workers}: 1 to 64 render workers")
+    if not (isinstance(time_limit, int | float) and 0 < time_limit <= 3600):
+        raise InputError(f"--time-limit {time_limit}: more than 0 and at most 3600 seconds")
     if token == "":
         token = secrets.token_urlsafe(16)
     if token is not None and (len(token) < 8 or not token.isascii() or not token.isprintable()
@@ -577,11 +588,13 @@ def serve(host: str = "127.0.0.1", port: int = 8000, open_browser: bool = False,
     if not is_loopback(host):
         announce(f"vpasm serve: answering to the host names {', '.join(names)} "
                  "(--allow-host adds one)")
-    app = create_app(ws, names, token=token, workers=workers)
+    app = create_app(ws, names, token=token, workers=workers, time_limit=time_limit)
     server = uvicorn.Server(uvicorn.Config(
         app, log_level="warning", lifespan="on", http=_http_protocol(),
         timeout_keep_alive=KEEP_ALIVE, timeout_graceful_shutdown=5))
-    threading.Thread(target=_warm_up, args=(ws,), daemon=True, name="vpasm-warm-up").start()
+    ready = app.state.pools[HEAVY].hold()
+    threading.Thread(target=_warm_up, args=(ws, ready), daemon=True,
+                     name="vpasm-warm-up").start()
     if open_browser:
         def wait_and_open() -> None:
             while not server.started and not server.should_exit:

@@ -140,6 +140,8 @@ class Pool:
         self._waiting = 0
         self._threads: list[threading.Thread] = []
         self._closed = False
+        self._ready = threading.Event()
+        self._ready.set()
         #: done: answered; stopped: stopped at a checkpoint (client gone, or past the time
         #: limit); dropped: never started (client gone); refused: `Busy`.
         self.counts = {"done": 0, "stopped": 0, "dropped": 0, "refused": 0, "running": 0}
@@ -181,8 +183,16 @@ class Pool:
             self._threads.append(t)
             t.start()
 
+    def hold(self) -> threading.Event:
+        """Start no job until the event returned is set (the clocks of the jobs waiting do
+        not run meanwhile): for the warm-up, whose compiling would count against the time
+        limit of whatever ran beside it."""
+        self._ready = threading.Event()
+        return self._ready
+
     def _take(self) -> Job | None:
         """The next job, round-robin over the clients; None once closed."""
+        self._ready.wait()
         with self._lock:
             while True:
                 while not self._turns and not self._closed:

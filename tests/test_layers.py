@@ -1,7 +1,7 @@
 """The package's architecture, enforced: sub-packages in layers, each importing only those below
 it (function-level imports included), and no import cycle anywhere in ``vpasm``.
 
-    asm, _io    the language: opcode table, IR, parser, validation, printer, analysis (no NumPy)
+    asm, _io, _display  the language (and how its objects show in a notebook): opcode table, IR, parser, validation, printer, analysis (no NumPy)
     sim         running programs: numerics policies, float math, executors, run front end
     scene       scenes: transforms, meshes, c[] layouts, scene files, renders
     verify      checking results: tolerances, cross-checks, lighting validation
@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "vpasm"
-LAYERS = [("vpasm.asm", "vpasm._io"), ("vpasm.sim",), ("vpasm.scene",), ("vpasm.verify",),
+LAYERS = [("vpasm.asm", "vpasm._io", "vpasm._display"), ("vpasm.sim",), ("vpasm.scene",), ("vpasm.verify",),
           ("vpasm",), ("vpasm.cli", "vpasm.serve")]
 
 

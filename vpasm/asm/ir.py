@@ -132,6 +132,12 @@ class Program:
     def is_state_program(self) -> bool:
         return self.version.is_state_program
 
+    def _repr_html_(self) -> str:
+        """Jupyter: the listing with its diagnostics (`vpasm._display.program_html`)."""
+        from .._display import program_html
+
+        return program_html(self)
+
 
 def register_text(file: RegFile, index: int, relative: bool) -> str:
     """Canonical spelling of a register."""

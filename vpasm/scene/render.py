@@ -221,6 +221,12 @@ class RenderResult:
     image: Image
     outputs: tuple[dict[str, np.ndarray], ...]
 
+    def _repr_png_(self) -> bytes:
+        """Jupyter: the picture."""
+        from .._display import png_bytes
+
+        return png_bytes(self.image)
+
 
 def render_scene(scene: Scene, *, backend: str = "simd", numerics: str = "spec",
                  shading: str | None = None, size: tuple[int, int] | None = None,

@@ -37,7 +37,7 @@ from starlette.staticfiles import StaticFiles
 
 from .._io import json_text
 from ..asm.errors import InputError, ProgramError, VPError
-from . import core, exercises
+from . import core, exercises, scenes, stepper
 from .core import MAX_BODY, TooLarge, Workspace
 
 STATIC: Final = Path(__file__).resolve().parent / "static"
@@ -201,6 +201,10 @@ def create_app(workspace: Workspace | None = None,
         Route("/api/format", _api(core.fmt, ws), methods=["POST"]),
         Route("/api/render", _api(core.render, ws, workspace=True), methods=["POST"]),
         Route("/api/pick", _api(core.pick, ws, workspace=True), methods=["POST"]),
+        Route("/api/scenes", _api(scenes.listing, ws, post=False)),
+        Route("/api/scene", _api(scenes.render, ws, workspace=True), methods=["POST"]),
+        Route("/api/scene/pick", _api(scenes.pick, ws, workspace=True), methods=["POST"]),
+        Route("/api/step", _api(stepper.step, ws, workspace=True), methods=["POST"]),
         Route("/api/exercises", _api(exercises.listing, ws, post=False)),
         Route("/api/exercises/{id}", _api(exercises.check_exercise, ws, params=("id",)),
               methods=["POST"]),

@@ -8,12 +8,17 @@ Where the lecture asks for a short sequence (the two-instruction cross product, 
 three-instruction normalize) the check also counts the instructions that compute the answer:
 those `vpasm.asm.analysis.live_masks` finds live towards the answer register, MOVs not counted
 (a program may read one v[] register per instruction, so copying inputs to temporaries is free).
+
+The lecture's other questions are `ChoiceExercise`s: pictures rendered by vpasm (the sphere drawn
+flat and smooth; one scene under a directional, a point and a spot light) and, per picture, the
+student's pick among named answers, checked against the answer key kept here.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import cache
 from typing import Any, Final
 
 import numpy as np
@@ -168,8 +173,124 @@ EXERCISES: Final[dict[str, Exercise]] = {e.id: e for e in (
 )}
 
 
+@dataclass(frozen=True)
+class ChoiceExercise:
+    """A question about pictures: each picture (its label -> how it is drawn) gets one of
+    ``options``; ``key`` is the right one per picture, ``why`` what tells them apart."""
+
+    id: str
+    title: str
+    question: str
+    options: tuple[str, ...]
+    key: Mapping[str, str]
+    why: str
+
+    def as_json(self) -> dict[str, Any]:
+        return {"id": self.id, "kind": "choice", "title": self.title,
+                "question": self.question, "options": list(self.options),
+                "pictures": [{"label": label, "image": image}
+                             for label, image in pictures(self.id)]}
+
+
+def _scene_table(name: str) -> dict[str, Any]:
+    import tomllib
+
+    from ..scene.files import SCENES
+
+    return tomllib.loads((SCENES / f"{name}.toml").read_text(encoding="utf-8"))
+
+
+def _draw(data: dict[str, Any], shading: str | None = None) -> str:
+    from ..scene.files import SCENES, scene_from_dict
+    from ..scene.render import render_scene
+    from .core import png_data_url
+
+    scene = scene_from_dict(data, "exercise", SCENES)
+    return png_data_url(render_scene(scene, shading=shading).image)
+
+
+@cache
+def pictures(exercise_id: str) -> tuple[tuple[str, str], ...]:
+    """The pictures of a choice exercise as (label, PNG data URL), rendered once."""
+    e = CHOICES[exercise_id]
+    out = []
+    for label, drawn in e.key.items():
+        if exercise_id == "guess-shading":
+            data = _scene_table("lecture")
+            data["mesh"] = {"kind": "tetra_sphere", "depth": 3}
+            data["render"] = {**data["render"], "size": [256, 256]}
+            out.append((label, _draw(data, drawn.lower())))
+        else:
+            data = _scene_table("spotlight")
+            light = dict(data["light"])
+            if drawn != "spot":
+                for k in ("spot_direction", "spot_cutoff", "spot_exponent"):
+                    light.pop(k)
+            if drawn == "directional":  # the light's direction, w = 0: no attenuation
+                light.pop("attenuation")
+                light["position"] = [*light["position"][:3], 0.0]
+            data["light"] = light
+            data["render"] = {**data["render"], "size": [256, 192]}
+            out.append((label, _draw(data)))
+    return tuple(out)
+
+
+CHOICES: Final[dict[str, ChoiceExercise]] = {e.id: e for e in (
+    ChoiceExercise(
+        "guess-shading", "Guess FLAT / SMOOTH?",
+        "The lecture's sphere drawn twice by the same program: which picture is constant "
+        "(FLAT) shading, one colour per triangle, and which is interpolative (SMOOTH, "
+        "Gouraud) shading, the vertex colours interpolated across each triangle?",
+        ("FLAT", "SMOOTH"), {"A": "SMOOTH", "B": "FLAT"},
+        "FLAT shows every triangle as one facet of one colour (GL takes it from one vertex); "
+        "SMOOTH blends the three vertex colours, so the facets vanish except at the "
+        "silhouette and the highlight is a soft blob spread over the triangles around it."),
+    ChoiceExercise(
+        "light-kinds", "Which light source?",
+        "One torus over a floor, lit by a directional light (w = 0: parallel rays, no "
+        "distance), a point light (w = 1: rays from one point, attenuated with distance) and "
+        "a spotlight (a point light limited to a cone). Which picture is which?",
+        ("directional", "point", "spot"), {"A": "spot", "B": "directional", "C": "point"},
+        "A directional light lights the whole floor evenly (N·L is the same everywhere on a "
+        "plane); a point light brightens the floor under it and fades with distance; a "
+        "spotlight lights only the disc inside its cone, dark outside."),
+)}
+
+
 def listing() -> dict[str, Any]:
-    return {"exercises": [e.as_json() for e in EXERCISES.values()]}
+    return {"exercises": [*(e.as_json() for e in EXERCISES.values()),
+                          *(e.as_json() for e in CHOICES.values())]}
+
+
+def program_exercise(exercise_id: Any) -> Exercise:
+    """The program exercise called ``exercise_id`` (a `RequestError` naming the others)."""
+    if exercise_id not in EXERCISES:
+        raise RequestError(f"no program exercise {exercise_id!r}; they are "
+                           + ", ".join(EXERCISES))
+    return EXERCISES[exercise_id]
+
+
+def check_choice(e: ChoiceExercise, doc: Any) -> dict[str, Any]:
+    """Mark the picks (``choice``: picture label -> option) against the key."""
+    doc = json_object(doc)
+    only_keys(doc, ("choice",), "the request")
+    picks = json_object(doc.get("choice"), "choice")
+    for label, value in picks.items():
+        if label not in e.key:
+            raise RequestError(f"choice: no picture {label!r}; the pictures are "
+                               + ", ".join(e.key))
+        if value not in e.options:
+            raise RequestError(f"choice.{label}: expected one of {', '.join(e.options)}, got "
+                               f"{value!r}")
+    missing = [label for label in e.key if label not in picks]
+    if missing:
+        raise RequestError(f"choice: pick an answer for picture {', '.join(missing)}")
+    marks = {label: picks[label] == right for label, right in e.key.items()}
+    right = all(marks.values())
+    wrong = [f"{label} is {e.key[label]}, not {picks[label]}" for label, ok in marks.items()
+             if not ok]
+    message = ("right: " if right else "; ".join(wrong) + ". ") + e.why
+    return {"id": e.id, "correct": right, "marks": marks, "message": message}
 
 
 def counted_instructions(program: Any, answer: str) -> int:
@@ -180,10 +301,13 @@ def counted_instructions(program: Any, answer: str) -> int:
 
 
 def check_exercise(exercise_id: str, doc: Any) -> dict[str, Any]:
-    """Run the student's program on the exercise's inputs and mark the answer."""
+    """Run the student's program on the exercise's inputs and mark the answer (a choice
+    exercise: mark the picks)."""
+    if exercise_id in CHOICES:
+        return check_choice(CHOICES[exercise_id], doc)
     if exercise_id not in EXERCISES:
         raise RequestError(f"no exercise {exercise_id!r}; the exercises are "
-                           + ", ".join(EXERCISES))
+                           + ", ".join([*EXERCISES, *CHOICES]))
     e = EXERCISES[exercise_id]
     doc = json_object(doc)
     only_keys(doc, ("source", "numerics"), "the request")

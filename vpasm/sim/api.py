@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from .._display import Outputs
 from .runtime import ProgramLike
 from .runtime import run as run_in_memory
 from .stream import dask_run, is_dask, run_to
@@ -19,8 +20,9 @@ def run(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
     if isinstance(attributes, Mapping) and any(is_dask(v) for v in attributes.values()):
         return dask_run(program, attributes, constants, outputs, numerics, backend, n,
                         **options)
-    return run_in_memory(program, attributes, constants, outputs, numerics, backend, n,
-                         **options)
+    # Outputs: the same dict, which a notebook shows as a table.
+    return Outputs(run_in_memory(program, attributes, constants, outputs, numerics, backend, n,
+                                 **options))
 
 
 run.__doc__ = (run_in_memory.__doc__ or "") + """

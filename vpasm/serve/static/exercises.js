@@ -11,6 +11,18 @@ function card(e) {
   const result = el("div", {class: "result", "aria-live": "polite"});
   const check = el("button", {type: "button", class: "check", text: "Check"});
   const solution = el("button", {type: "button", class: "solution", text: "Show a solution"});
+  const stepThrough = el("button", {type: "button", class: "step-through",
+    text: "Step through my program", title: "the stepper on this exercise's inputs"});
+  const host = el("div", {class: "stepper-host"});
+  stepThrough.addEventListener("click", async () => {
+    try {
+      const doc = await api("/api/step", {exercise: e.id, source: source.value, numerics: numerics.value});
+      makeStepper(host, doc, {title: `your program on ${e.answer}'s inputs (numerics ${doc.numerics})`});
+      host.focus();
+    } catch (err) {
+      host.replaceChildren(el("pre", {class: "error", text: err.message}));
+    }
+  });
   check.addEventListener("click", async () => {
     result.className = "result pending";
     result.textContent = "running…";
@@ -37,8 +49,40 @@ function card(e) {
     el("p", {class: "note", text: `inputs: ${inputs}; answer: ${e.answer}` +
       (e.budget ? `; at most ${e.budget} instructions besides MOVs` : "")}),
     source,
-    el("div", {class: "toolbar"}, check, el("label", {}, "numerics ", numerics), solution),
-    result);
+    el("div", {class: "toolbar"}, check, el("label", {}, "numerics ", numerics), solution, stepThrough),
+    result, host);
+}
+
+// A question about pictures: one choice per picture, marked by the server.
+function choiceCard(e) {
+  const result = el("div", {class: "result", "aria-live": "polite"});
+  const selects = {};
+  const pictures = el("div", {class: "pictures"}, ...e.pictures.map((p) => {
+    const sel = el("select", {class: "pick", "data-label": p.label},
+      el("option", {value: "", text: "—"}), ...e.options.map((o) => el("option", {value: o, text: o})));
+    selects[p.label] = sel;
+    return el("figure", {"data-label": p.label},
+      el("img", {src: p.image, alt: `picture ${p.label}`}),
+      el("figcaption", {}, `${p.label}: `, sel));
+  }));
+  const check = el("button", {type: "button", class: "check", text: "Check"});
+  check.addEventListener("click", async () => {
+    const choice = {};
+    for (const [label, sel] of Object.entries(selects)) if (sel.value) choice[label] = sel.value;
+    try {
+      const doc = await api(`/api/exercises/${e.id}`, {choice});
+      result.className = "result " + (doc.correct ? "right" : "wrong");
+      result.dataset.verdict = doc.correct ? "right" : "wrong";
+      result.replaceChildren(el("strong", {text: doc.correct ? "✓ right" : "✗ wrong"}), ` — ${doc.message}`);
+    } catch (err) {
+      result.className = "result wrong";
+      delete result.dataset.verdict;
+      result.replaceChildren(el("strong", {text: "not marked"}), ` — ${err.message}`);
+    }
+  });
+  return el("section", {class: "exercise choice", id: `exercise-${e.id}`, "data-id": e.id},
+    el("h2", {}, el("a", {href: `/exercises/${e.id}`, text: e.title})),
+    el("p", {text: e.question}), pictures, el("div", {class: "toolbar"}, check), result);
 }
 
 async function main() {
@@ -47,7 +91,7 @@ async function main() {
     const only = decodeURIComponent(location.pathname.replace(/^\/exercises\/?/, ""));
     const list = only ? doc.exercises.filter((e) => e.id === only) : doc.exercises;
     if (only && !list.length) showStatus(`no exercise ${only}`, true);
-    $("exercises").replaceChildren(...list.map(card));
+    $("exercises").replaceChildren(...list.map((e) => (e.kind === "choice" ? choiceCard(e) : card(e))));
     if (only) $("exercises").append(el("p", {}, el("a", {href: "/exercises", text: "all exercises"})));
   } catch (err) {
     showStatus(err.message, true);

@@ -1,7 +1,8 @@
 """The package's architecture, enforced: sub-packages in layers, each importing only those below
 it (function-level imports included), and no import cycle anywhere in ``vpasm``.
 
-    asm, _io, _display  the language (and how its objects show in a notebook): opcode table, IR, parser, validation, printer, analysis (no NumPy)
+    asm, _io    the language: opcode table, IR, parser, validation, printer, analysis (no NumPy);
+                _display: how its objects (and all of vpasm's) show in a notebook
     sim         running programs: numerics policies, float math, executors, run front end
     scene       scenes: transforms, meshes, c[] layouts, scene files, renders
     verify      checking results: tolerances, cross-checks, lighting validation
@@ -17,8 +18,8 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "vpasm"
-LAYERS = [("vpasm.asm", "vpasm._io", "vpasm._display"), ("vpasm.sim",), ("vpasm.scene",), ("vpasm.verify",),
-          ("vpasm",), ("vpasm.cli", "vpasm.serve")]
+LAYERS = [("vpasm.asm", "vpasm._io", "vpasm._display"), ("vpasm.sim",), ("vpasm.scene",),
+          ("vpasm.verify",), ("vpasm",), ("vpasm.cli", "vpasm.serve")]
 
 
 def _modules() -> dict[str, Path]:

@@ -38,6 +38,10 @@ def _num(x: float) -> str:
     return f"{x:.7g}"
 
 
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}" + ("" if n == 1 else "s")
+
+
 def _vec(v: Any) -> str:
     return str(v) if isinstance(v, int) else "(" + ", ".join(_num(float(x)) for x in v) + ")"
 
@@ -66,8 +70,8 @@ def program_html(program: Any) -> str:
                         f"{_esc(d.message)} [{_esc(d.code)}]</td></tr>")
     head = (f"<p><b>{_esc(program.filename)}</b>: {_esc(program.version.value)}, "
             f"{len(program.instructions)} instructions, "
-            f"{sum(d.severity == 'error' for d in found)} errors, "
-            f"{sum(d.severity != 'error' for d in found)} notes</p>")
+            f"{_count(sum(d.severity == 'error' for d in found), 'error')}, "
+            f"{_count(sum(d.severity != 'error' for d in found), 'note')}</p>")
     return _STYLE + head + f"<table class='vpasm-t'>{''.join(rows)}</table>"
 
 

@@ -218,6 +218,8 @@ def pictures(exercise_id: str) -> tuple[tuple[str, str], ...]:
         if exercise_id == "guess-shading":
             data = _scene_table("lecture")
             data["mesh"] = {"kind": "tetra_sphere", "depth": 3}
+            # I_l = 1: at the lecture's 2 the lit half saturates to white and hides the facets.
+            data["lecture"] = {**data["lecture"], "I_l": 1.0}
             data["render"] = {**data["render"], "size": [256, 256]}
             out.append((label, _draw(data, drawn.lower())))
         else:

@@ -277,3 +277,21 @@ def test_the_choice_exercises_are_marked(driver: Any, server: Server) -> None:
     assert "A is spot, not point" in wrong.text
     right = mark({"A": "spot", "B": "directional", "C": "point"})
     assert right.get_attribute("data-verdict") == "right"
+
+
+def test_a_source_in_the_url_and_the_run_to_the_first_non_finite_value(
+        driver: Any, server: Server) -> None:
+    from urllib.parse import quote
+
+    # The lecture program with one more instruction before END: c[38].y is 0 in the lecture
+    # layout (only c[38].x, the specular power, is set), so RCP writes +Inf at step 14.
+    source = LECTURE.replace("END", "RCP o[TEX0].x, c[38].y;\nEND")
+    driver.get(server.url + f"/?source={quote(source)}&scene=lecture&vertex=3&numerics=fast")
+    rendered(driver)
+    assert driver.find_element("id", "source").get_attribute("value") == source
+    wait(driver, "the stepper", lambda d: (p := page_state(d)) and p["step"] == 0)
+    assert driver.find_element("id", "numerics").get_attribute("value") == "fast"
+    driver.find_element("css selector", "[data-stepper] button.nonfinite").click()
+    now = wait(driver, "the run", lambda d: (p := page_state(d))["step"] == 14 and p)
+    assert now["cells"]["o[TEX0]"].split(",")[0] == "7f800000"
+    assert "source=" in now["url"] and "step=14" in now["url"]

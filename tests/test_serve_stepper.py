@@ -23,7 +23,7 @@ from test_serve_api import bad
 from test_serve_http import Server, png_pixels
 
 import vpasm
-from vpasm.scene.files import SCENES, load_scene
+from vpasm.scene.files import SCENES
 from vpasm.scene.layouts import GL_LIGHT_PROGRAM
 from vpasm.serve import app as serve_app
 from vpasm.sim.numerics import NAMES, get
@@ -166,11 +166,8 @@ def test_a_click_moves_the_light_to_the_clicked_point_at_its_depth(server: Serve
     t = (6 - 2.2) * math.tan(math.radians(20)) / 2
     assert (x, y) == (pytest.approx(-t, abs=1e-9), pytest.approx(-t, abs=1e-9))
     assert doc["crosshair"] == [pytest.approx(100.0), pytest.approx(300.0)]
-    scene = load_scene(SCENES / "lighting_applet.toml")
-    before = server.post("/api/scene", {"scene": "lighting_applet",
-                                             "source": GL_LIGHT_PROGRAM})
-    assert before["light_position"] == list(scene.lights[0].position[:3]) or \
-        before["light_position"] == [1.2, 1.4, 2.2]
+    before = server.post("/api/scene", {"scene": "lighting_applet", "source": GL_LIGHT_PROGRAM})
+    assert before["light_position"] == [1.2, 1.4, 2.2]  # the scene file's
     assert not np.array_equal(png_pixels(before["panels"][0]["image"]),
                               png_pixels(doc["panels"][0]["image"]))
 

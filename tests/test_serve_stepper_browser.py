@@ -35,6 +35,7 @@ from test_serve_browser import (
 from test_serve_http import Server, png_pixels
 
 from vpasm.scene.files import SCENES, load_scene
+from vpasm.sim.numerics import NAMES, get
 
 pytestmark = pytest.mark.browser
 __all__ = ["driver", "server"]  # the fixtures, used by their names
@@ -123,10 +124,8 @@ def test_the_url_state_opens_the_stepper_and_steps_match_vpasm_trace_json(
         now = wait(driver, f"step {k}", lambda d, k=k: (p := page_state(d))["step"] == k and p)
         assert now["cells"] == states[k], k  # stepping back restores the state exactly
     assert "step=0" in page_state(driver)["url"]
-    # Step 0 shows only the inputs; after the last, every register the program writes.
-    assert set(states[0]) == {r for r in states[0] if r[0] in "vc"}
-    assert {"R0", "R1", "R2", "R3", "o[HPOS]", "o[COL0]"} <= set(page_state(driver)["cells"]) \
-        or page_state(driver)["step"] == 0
+    # Step 0 showed only the inputs, the last also every register the program writes.
+    assert set(states[13]) - set(states[0]) == {"R0", "R1", "R2", "R3", "o[HPOS]", "o[COL0]"}
     assert severe_console_messages(driver) == []
 
 
@@ -295,3 +294,16 @@ def test_a_source_in_the_url_and_the_run_to_the_first_non_finite_value(
     now = wait(driver, "the run", lambda d: (p := page_state(d))["step"] == 14 and p)
     assert now["cells"]["o[TEX0]"].split(",")[0] == "7f800000"
     assert "source=" in now["url"] and "step=14" in now["url"]
+
+
+def test_another_policy_retraces_the_vertex_at_the_same_step(driver: Any, server: Server) -> None:
+    from selenium.webdriver.support.ui import Select
+
+    driver.get(server.url + URL)
+    wait(driver, "the stepper", lambda d: (p := page_state(d)) and p["step"] == 5)
+    wide = next(n for n in NAMES if get(n).dtype.itemsize == 8)  # the float64 policy
+    Select(driver.find_element("id", "numerics")).select_by_value(wide)
+    now = wait(driver, "the trace under the float64 policy", lambda d: (
+        p := page_state(d)) and len(p["cells"]["v[OPOS]"].split(",")[0]) == 16 and p)
+    assert now["step"] == 5 and f"numerics={wide}" in now["url"]
+    assert all(len(b) == 16 for b in now["cells"]["o[HPOS]"].split(","))

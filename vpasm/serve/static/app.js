@@ -185,6 +185,7 @@ async function doRender() {
     const doc = await api(lecture ? "/api/render" : "/api/scene", request());
     if (!lecture && doc.cannot) { showCannot(doc); showStatus(""); return; }
     await showPanels(doc);
+    refreshStepper();
     if (!lecture) {
       $("render-info").textContent = `${doc.vertices.join(" + ")} vertices, ${doc.size[0]}×${doc.size[1]}`;
       fillObjects(doc.objects);
@@ -273,6 +274,7 @@ async function clickAt(ev, img) {
       const doc = await api("/api/scene", {...sceneRequest(), click: [x, y]});
       state.lightPosition = doc.light_position;
       if (doc.cannot) showCannot(doc); else await showPanels(doc);
+      refreshStepper();
       writeURL();
       return;
     }
@@ -305,9 +307,12 @@ function stepRequest(object, vertex) {
 }
 
 async function traceVertex(object, vertex, step) {
-  const doc = await api("/api/step", stepRequest(object, vertex));
+  const body = stepRequest(object, vertex);
+  const doc = await api("/api/step", body);
+  const focused = document.activeElement === $("stepper");
   state.target = {object, vertex};
   state.stepDoc = doc;
+  state.stepKey = JSON.stringify(body);
   $("vertex").value = String(vertex);
   if ($("object").options.length > object) $("object").value = String(object);
   state.stepper = makeStepper($("stepper"), doc, {
@@ -316,8 +321,23 @@ async function traceVertex(object, vertex, step) {
       `${currentScene().title} (numerics ${doc.numerics})`,
     onStep: () => { drawBackdrop(); writeURL(); },
   });
+  if (focused) $("stepper").focus();
   drawBackdrop();
   writeURL();
+}
+
+// After the program, the scene's terms, its light or the numerics changed: the stepped vertex
+// traced again at the same step (nothing is asked when nothing it depends on changed).
+function refreshStepper() {
+  if (!state.target || !state.stepper) return;
+  const {object, vertex} = state.target;
+  if (JSON.stringify(stepRequest(object, vertex)) === state.stepKey) return;
+  traceVertex(object, vertex, state.stepper.step()).catch((err) => {
+    state.stepper = null;
+    state.target = null;
+    $("stepper").replaceChildren(el("p", {class: "note", text: `The vertex cannot be stepped: ${err.message}`}));
+    drawBackdrop();
+  });
 }
 
 function fillObjects(names) {
@@ -542,10 +562,7 @@ async function main() {
       try { await traceVertex(parseInt($("object").value || "0", 10), Number.isFinite(v) ? v : 0, 0); }
       catch (err) { showStatus(err.message, true); }
     });
-    $("numerics").addEventListener("change", () => {
-      if (state.target) traceVertex(state.target.object, state.target.vertex, state.stepper.step()).catch((err) => showStatus(err.message, true));
-      writeURL();
-    });
+    $("numerics").addEventListener("change", writeURL);
     $("source").addEventListener("input", onEdit);
     $("source").addEventListener("scroll", syncScroll);
     $("fmt").addEventListener("click", runFormat);

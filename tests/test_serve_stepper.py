@@ -142,6 +142,19 @@ def test_a_bad_stepper_request_is_a_clear_error(client: TestClient, body: dict[s
     assert says in bad(client.post("/api/step", json=body))
 
 
+def test_a_choice_exercise_refuses_what_it_does_not_ask(client: TestClient) -> None:
+    assert "no choice exercise 'reflect'" in bad(client.get("/api/exercises/reflect/pictures"))
+    assert "choice.A: expected one of FLAT, SMOOTH" in bad(client.post(
+        "/api/exercises/guess-shading", json={"choice": {"A": "flat", "B": "SMOOTH"}}))
+    assert "choice: no picture 'C'" in bad(client.post(
+        "/api/exercises/guess-shading", json={"choice": {"C": "FLAT"}}))
+    assert "unknown key 'source'" in bad(client.post(
+        "/api/exercises/guess-shading", json={"source": "!!VP1.0\nEND\n"}))
+    listing = client.get("/api/exercises").json()["exercises"]
+    assert {e["id"] for e in listing if e.get("kind") == "choice"} == {"guess-shading",
+                                                                      "light-kinds"}
+
+
 def test_the_scene_menu_lists_the_four_shipped_scenes(client: TestClient) -> None:
     doc = client.get("/api/scenes").json()
     ids = [s["id"] for s in doc["scenes"]]
@@ -208,17 +221,19 @@ def test_a_bad_scene_request_is_a_clear_error(client: TestClient, body: dict[str
 
 @pytest.mark.gl
 def test_the_choice_exercises_pictures_show_what_the_key_says(server: Server) -> None:
-    code, _, data = server.ask("GET", "/api/exercises")
-    assert code == 200
-    listing = {e["id"]: e for e in json.loads(data)["exercises"]}
-    shading = {p["label"]: png_pixels(p["image"]) for p in listing["guess-shading"]["pictures"]}
+    def pictures(exercise: str) -> dict[str, np.ndarray]:
+        code, _, data = server.ask("GET", f"/api/exercises/{exercise}/pictures")
+        assert code == 200
+        return {p["label"]: png_pixels(p["image"]) for p in json.loads(data)["pictures"]}
+
+    shading = pictures("guess-shading")
     # A flat-shaded sphere is facets of one colour each: far more neighbouring pixels are
     # equal than where smooth shading changes the colour a little at every pixel.
     def equal_neighbours(img: np.ndarray) -> int:
         g = img.astype(int).sum(axis=2)
         return int((np.diff(g, axis=1) == 0).sum())
 
-    kinds = {p["label"]: png_pixels(p["image"]) for p in listing["light-kinds"]["pictures"]}
+    kinds = pictures("light-kinds")
     flat = max(shading, key=lambda k: equal_neighbours(shading[k]))
     answer = server.post("/api/exercises/guess-shading", {"choice": {
         flat: "FLAT", **{k: "SMOOTH" for k in shading if k != flat}}})

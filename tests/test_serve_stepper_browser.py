@@ -259,7 +259,9 @@ def test_the_choice_exercises_are_marked(driver: Any, server: Server) -> None:
     card = wait(driver, "the exercise", lambda d: d.find_elements("id", "exercise-light-kinds"))[0]
     pictures = card.find_elements("css selector", "figure img")
     assert len(pictures) == 3
-    assert driver.execute_script("return arguments[0].naturalWidth", pictures[0]) == 256
+    wait(driver, "the pictures", lambda d: all(d.execute_script(
+        "return arguments[0].complete && arguments[0].naturalWidth", p) == 256
+        for p in pictures))
 
     def mark(picks: dict[str, str]) -> Any:
         for label, value in picks.items():

@@ -208,6 +208,8 @@ def create_app(workspace: Workspace | None = None,
         Route("/api/exercises", _api(exercises.listing, ws, post=False)),
         Route("/api/exercises/{id}", _api(exercises.check_exercise, ws, params=("id",)),
               methods=["POST"]),
+        Route("/api/exercises/{id}/pictures", _api(exercises.choice_pictures, ws, post=False,
+                                                    params=("id",))),
         Mount("/static", StaticFiles(directory=STATIC)),
     ]
     middleware = [Middleware(HostCheck, allowed=allowed_hosts)] \

@@ -186,10 +186,10 @@ class ChoiceExercise:
     why: str
 
     def as_json(self) -> dict[str, Any]:
+        # The pictures themselves come from `choice_pictures` (drawn on first asking).
         return {"id": self.id, "kind": "choice", "title": self.title,
                 "question": self.question, "options": list(self.options),
-                "pictures": [{"label": label, "image": image}
-                             for label, image in pictures(self.id)]}
+                "labels": list(self.key)}
 
 
 def _scene_table(name: str) -> dict[str, Any]:
@@ -262,6 +262,14 @@ CHOICES: Final[dict[str, ChoiceExercise]] = {e.id: e for e in (
 def listing() -> dict[str, Any]:
     return {"exercises": [*(e.as_json() for e in EXERCISES.values()),
                           *(e.as_json() for e in CHOICES.values())]}
+
+
+def choice_pictures(exercise_id: str) -> dict[str, Any]:
+    """A choice exercise's pictures: label and PNG data URL each."""
+    if exercise_id not in CHOICES:
+        raise RequestError(f"no choice exercise {exercise_id!r}; they are " + ", ".join(CHOICES))
+    return {"id": exercise_id, "pictures": [{"label": label, "image": image}
+                                            for label, image in pictures(exercise_id)]}
 
 
 def program_exercise(exercise_id: Any) -> Exercise:

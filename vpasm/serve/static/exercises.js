@@ -57,14 +57,18 @@ function card(e) {
 function choiceCard(e) {
   const result = el("div", {class: "result", "aria-live": "polite"});
   const selects = {};
-  const pictures = el("div", {class: "pictures"}, ...e.pictures.map((p) => {
-    const sel = el("select", {class: "pick", "data-label": p.label},
+  const images = {};
+  const pictures = el("div", {class: "pictures"}, ...e.labels.map((label) => {
+    const sel = el("select", {class: "pick", "data-label": label},
       el("option", {value: "", text: "—"}), ...e.options.map((o) => el("option", {value: o, text: o})));
-    selects[p.label] = sel;
-    return el("figure", {"data-label": p.label},
-      el("img", {src: p.image, alt: `picture ${p.label}`}),
-      el("figcaption", {}, `${p.label}: `, sel));
+    selects[label] = sel;
+    images[label] = el("img", {alt: `picture ${label}`});
+    return el("figure", {"data-label": label}, images[label], el("figcaption", {}, `${label}: `, sel));
   }));
+  // The pictures are drawn by the server (vpasm's renderer) when the card is shown.
+  api(`/api/exercises/${e.id}/pictures`).then((doc) => {
+    for (const p of doc.pictures) images[p.label].src = p.image;
+  }).catch((err) => result.replaceChildren(el("pre", {class: "error", text: err.message})));
   const check = el("button", {type: "button", class: "check", text: "Check"});
   check.addEventListener("click", async () => {
     const choice = {};

@@ -48,7 +48,7 @@ from starlette.staticfiles import StaticFiles
 
 from .._io import json_text
 from ..asm.errors import InputError, ProgramError, VPError
-from . import core, exercises
+from . import core, exercises, scenes, stepper
 from .core import MAX_BODY, TooLarge, Workspace
 from .work import CHEAP, HEAVY, NICER, Busy, Pool, gl_thread
 
@@ -75,6 +75,11 @@ COST: Final = {
     "/api/exercises/{id}": CHEAP,  # one vertex
     "/api/render": HEAVY,
     "/api/pick": HEAVY,
+    "/api/scenes": CHEAP,
+    "/api/scene": HEAVY,
+    "/api/scene/pick": HEAVY,
+    "/api/step": HEAVY,  # a scene's mesh is built to find the vertex
+    "/api/exercises/{id}/pictures": HEAVY,  # two renders
 }
 #: Seconds a heavy request may run (it stops at its next checkpoint after), and a client may
 #: take to send its body.
@@ -383,8 +388,14 @@ def create_app(workspace: Workspace | None = None,
         api_route("/api/format", core.fmt, ws, methods=["POST"]),
         api_route("/api/render", core.render, ws, methods=["POST"], workspace=True),
         api_route("/api/pick", core.pick, ws, methods=["POST"], workspace=True),
+        api_route("/api/scenes", scenes.listing, ws),
+        api_route("/api/scene", scenes.render, ws, methods=["POST"], workspace=True),
+        api_route("/api/scene/pick", scenes.pick, ws, methods=["POST"], workspace=True),
+        api_route("/api/step", stepper.step, ws, methods=["POST"], workspace=True),
         api_route("/api/exercises", exercises.listing, ws),
         api_route("/api/exercises/{id}", exercises.check_exercise, ws, methods=["POST"],
+                  params=("id",)),
+        api_route("/api/exercises/{id}/pictures", exercises.choice_pictures, ws,
                   params=("id",)),
         Mount("/static", StaticFiles(directory=STATIC)),
     ]

@@ -50,7 +50,7 @@ from .._io import json_text
 from ..asm.errors import InputError, ProgramError, VPError
 from . import core, exercises, scenes, stepper
 from .core import MAX_BODY, TooLarge, Workspace
-from .work import CHEAP, HEAVY, NICER, Busy, Pool, gl_thread
+from .work import CHEAP, HEAVY, NICER, Busy, Pool
 
 STATIC: Final = Path(__file__).resolve().parent / "static"
 #: The names a browser may call a server on the loopback interface by. Any other Host header
@@ -451,25 +451,20 @@ def _private_caches(ws: Workspace) -> None:
 
 def _warm_up(ws: Workspace, ready: threading.Event) -> None:
     """The first render compiles and loads what every later one reuses (and makes the GL
-    context on GL's thread): done before anyone waits for it, the render workers held until
+    context): done before anyone waits for it, the render workers held until
     it is (``ready``), so that no request's time limit runs while it compiles. The other
     policies and the difference view follow, the workers already at work."""
     source = core.programs()["programs"][0]["text"]
     try:
-        core.render(ws, {"source": source}, work=_OnGL())
+        core.render(ws, {"source": source})
         ready.set()
         for numerics in core.NUMERICS:
             core.render(ws, {"source": source, "depth": 0, "size": core.MIN_SIDE,
-                             "view": "difference", "numerics": numerics}, work=_OnGL())
+                             "view": "difference", "numerics": numerics})
     except Exception:  # the page will show whatever goes wrong on its own first render
         log.exception("warming up failed")
     finally:
         ready.set()
-
-
-class _OnGL(core.Work):
-    def gl(self, fn: Callable[..., Any], *args: Any) -> Any:
-        return gl_thread().submit(fn, *args).result()
 
 
 def allowed_hosts(host: str, extra: Iterable[str] = ()) -> list[str]:

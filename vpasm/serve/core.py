@@ -100,7 +100,8 @@ class Work:
         """Raise `Abandoned` or `TimeLimit` when the computation is to stop."""
 
     def gl(self, fn: Callable[..., T], *args: Any) -> T:
-        """``fn(*args)`` on the thread GL may be used on."""
+        """``fn(*args)``, GL drawing (any thread: `vpasm.sim.backends.gl.gl_context`), once the
+    work is still wanted."""
         self.check()
         return fn(*args)
 
@@ -409,7 +410,7 @@ def draw(scene: Scene, outputs: Sequence[Mapping[str, np.ndarray]],
 def render_panel(scene: Scene, numerics: str, shading: str, work: Work = INLINE
                  ) -> tuple[np.ndarray, list[dict[str, np.ndarray]]]:
     """The scene's picture and each object's outputs: the vertex stage here, a chunk at a
-    time, the drawing on GL's thread."""
+    time, then the drawing."""
     outputs = [run_object(scene, obj, numerics, work=work) for obj in scene.objects]
     return work.gl(draw, scene, outputs, shading), outputs
 

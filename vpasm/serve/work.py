@@ -10,18 +10,16 @@ dropped before it starts (`Job.abandon`), and a running one stops at its next ch
 (`core.Work.check`, between the chunks of vertices and the stages of a render), where its time
 limit is checked too (`core.TimeLimit`).
 
-OpenGL calls go to the one GL thread (`gl_thread`): vpasm's headless context
-(`vpasm.sim.backends.glsl.shared_context`) is current only on the thread that made it, so the
-vertex stage runs on the workers and only the rasterizing is handed to that thread.
+OpenGL runs on the heavy workers themselves: vpasm's headless context
+(`vpasm.sim.backends.gl.gl_context`) is made current on whichever thread draws, under its lock.
 
-On Linux the heavy workers and the GL thread (and so Mesa's rasterizer threads, which it
-starts) run at a lower CPU priority (`lower_priority`): when renders keep every core busy, the
+On Linux the heavy workers (and so Mesa's rasterizer threads, which they start) run at a lower
+CPU priority (`lower_priority`): when renders keep every core busy, the
 event loop and the cheap workers still get the CPU at once.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import sys
@@ -29,7 +27,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any, Final, TypeVar
 
@@ -66,13 +64,6 @@ def lower_priority(by: int = NICER) -> None:
             pass
 
 
-@functools.cache
-def gl_thread() -> ThreadPoolExecutor:
-    """The one thread that makes and uses the process's GL context (at a lower priority)."""
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="vpasm-gl",
-                              initializer=lower_priority)
-
-
 @dataclass(eq=False)
 class Job(core.Work):
     """One request's work: ``fn(*args)``, or ``fn(*args, work=job)`` for a function that
@@ -101,10 +92,6 @@ class Job(core.Work):
             raise core.TimeLimit(f"this request ran for more than the server's limit of "
                                  f"{self.limit:g} s and was stopped: ask for a smaller sphere "
                                  "or picture, or a shorter program")
-
-    def gl(self, fn: Callable[..., T], *args: Any) -> T:
-        self.check()
-        return gl_thread().submit(fn, *args).result()
 
     def run(self) -> tuple[Any, BaseException | None]:
         """(the answer, None) or (None, the exception), for `answer`."""
@@ -269,4 +256,4 @@ class Pool:
             job.drop()
 
 
-__all__ = ["CHEAP", "HEAVY", "NICER", "Busy", "Job", "Pool", "gl_thread", "lower_priority"]
+__all__ = ["CHEAP", "HEAVY", "NICER", "Busy", "Job", "Pool", "lower_priority"]

@@ -31,8 +31,9 @@ What the machine does (each rule is pinned by a record; spec/ISA.md, "`spec` (th
   bit-exact model; here they are vpasm's own exp2/log2 (`fmath`), truncated, which stays within
   nv2a_vsh_cpu's tolerances on every record (spec/DEVIATIONS.md names each miss).
 
-Performance: the adder works on int64 significands (at most 2^31 in magnitude after alignment)
-and converts once to float64 (exact) for the final truncation, no branch in its body.
+Performance: the adder works on int32 significands (each below 2^29 after alignment, the sum of
+four below 2^31) and converts once to float64 (exact) for the final truncation, no branch in its
+body; int32 rather than int64 because AVX2 has no vector int64-to-double conversion.
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ _SIGN = np.int32(-0x80000000)
 _ABS = np.int32(0x7FFFFFFF)
 _EXP_MASK = np.int32(0x7F800000)
 _FRAC = np.int32(0x007FFFFF)
-_HIDDEN = np.int64(0x00800000)
+_HIDDEN = np.int32(0x00800000)
 _PINF = np.int32(0x7F800000)
 _NINF = np.int32(-0x00800000)  # 0xFF800000
 _NAN = np.int32(0x7FFFFFFF)  # the NaN every NV2A operation makes
@@ -67,7 +68,7 @@ _F64_2P128 = np.int64(1151 << 52)  # 2^128
 _F64_INF = np.int64(2047 << 52)
 #: The adder's window: bits kept below the largest addend's leading bit (2^-28 of it).
 WINDOW_BITS = 28
-_ALIGN_LIMIT = np.int64(40)  # shifting a 29-bit aligned significand by 40 leaves nothing
+_ALIGN_LIMIT = np.int32(31)  # shifting a 29-bit aligned significand by 31 leaves nothing
 #: RCC's result magnitude range (measured: RCC(0) = 2^64, RCC(Inf) = 2^-64).
 RCC_LO = 2.0 ** -64
 RCC_HI = 2.0 ** 64
@@ -176,7 +177,8 @@ def _mul_bits(a: np.float32, b: np.float32) -> np.int32:
     bb = _daz_bits(_bits(b))
     zero = ((ab & _ABS) == 0) | ((bb & _ABS) == 0)
     p = np.float64(_float(ab)) * np.float64(_float(bb))  # exact: 48 significant bits
-    return np.int32(0) if zero else _finish(p)
+    r = _finish(p)  # (computed first: a select of two plain values keeps the loop vector)
+    return np.int32(0) if zero else r
 
 
 @jit
@@ -198,9 +200,38 @@ def dst_y(a: np.float32, b: np.float32) -> np.float32:
 # --------------------------------------------------------------------------- the adder
 
 @jit
-def _shift(d: np.int64) -> np.int64:
+def _count_pinf(b: np.int32) -> np.int32:
+    _inline()
+    return np.int32(b == _PINF)
+
+
+@jit
+def _count_ninf(b: np.int32) -> np.int32:
+    _inline()
+    return np.int32(b == _NINF)
+
+
+@jit
+def _count_nan(b: np.int32) -> np.int32:
+    _inline()
+    return np.int32((b & _ABS) > _PINF)
+
+
+@jit
+def _special(r: np.int32, special: bool, pinf: np.int32, ninf: np.int32, nan: np.int32
+             ) -> np.int32:
+    """The adder's result where an addend is Inf or NaN (counts of each): NaN for a NaN or
+    +Inf with -Inf, else the infinity; ``r`` where there is none."""
+    _inline()
+    sr = _PINF if pinf > 0 else _NINF
+    sr = _NAN if (nan + pinf * ninf) > 0 else sr
+    return sr if special else r
+
+
+@jit
+def _shift(d: np.int32) -> np.int32:
     """An alignment distance, capped where nothing of a 29-bit significand is left (a shift
-    past 63 bits is undefined in LLVM)."""
+    past 31 bits is undefined in LLVM)."""
     _inline()
     return _ALIGN_LIMIT if d > _ALIGN_LIMIT else d
 
@@ -213,47 +244,75 @@ def _sum4(a: np.float32, b: np.float32, c: np.float32, d: np.float32) -> np.floa
     bb = _daz_bits(_bits(b))
     bc = _daz_bits(_bits(c))
     bd = _daz_bits(_bits(d))
-    # Special values first (as flags): any NaN, or +Inf with -Inf, is NaN; else an Inf wins.
-    nan = (_is_nan_bits(ba) | _is_nan_bits(bb) | _is_nan_bits(bc) | _is_nan_bits(bd))
-    pinf = (ba == _PINF) | (bb == _PINF) | (bc == _PINF) | (bd == _PINF)
-    ninf = (ba == _NINF) | (bb == _NINF) | (bc == _NINF) | (bd == _NINF)
+    # Special values (counted as integers, which keeps the loop a vector): any NaN, or +Inf
+    # with -Inf, is NaN; else an Inf wins.
+    pinf = _count_pinf(ba) + _count_pinf(bb) + _count_pinf(bc) + _count_pinf(bd)
+    ninf = _count_ninf(ba) + _count_ninf(bb) + _count_ninf(bc) + _count_ninf(bd)
+    nan = _count_nan(ba) + _count_nan(bb) + _count_nan(bc) + _count_nan(bd)
     # Biased exponents of the finite addends (0 for zeros, and for Inf/NaN, decided above).
-    ea = np.int64((ba >> 23) & 0xFF)
-    eb = np.int64((bb >> 23) & 0xFF)
-    ec = np.int64((bc >> 23) & 0xFF)
-    ed = np.int64((bd >> 23) & 0xFF)
-    ea = np.int64(0) if ea == 255 else ea
-    eb = np.int64(0) if eb == 255 else eb
-    ec = np.int64(0) if ec == 255 else ec
-    ed = np.int64(0) if ed == 255 else ed
+    ea = (ba >> 23) & np.int32(0xFF)
+    eb = (bb >> 23) & np.int32(0xFF)
+    ec = (bc >> 23) & np.int32(0xFF)
+    ed = (bd >> 23) & np.int32(0xFF)
+    ea = np.int32(0) if ea == 255 else ea
+    eb = np.int32(0) if eb == 255 else eb
+    ec = np.int32(0) if ec == 255 else ec
+    ed = np.int32(0) if ed == 255 else ed
     top = ea if ea > eb else eb
     top2 = ec if ec > ed else ed
     top = top if top > top2 else top2
     # Significands with the hidden bit, scaled so the largest addend's leading bit is 2^28:
     # one unit is 2^-28 of that bit; shifting right cuts each addend toward zero to the window.
-    ma = ((np.int64(ba & _FRAC) | _HIDDEN) << 5) if ea != 0 else np.int64(0)
-    mb = ((np.int64(bb & _FRAC) | _HIDDEN) << 5) if eb != 0 else np.int64(0)
-    mc = ((np.int64(bc & _FRAC) | _HIDDEN) << 5) if ec != 0 else np.int64(0)
-    md = ((np.int64(bd & _FRAC) | _HIDDEN) << 5) if ed != 0 else np.int64(0)
+    ma = ((ba & _FRAC) | _HIDDEN) << np.int32(5)
+    ma = ma if ea != 0 else np.int32(0)
+    mb = ((bb & _FRAC) | _HIDDEN) << np.int32(5)
+    mb = mb if eb != 0 else np.int32(0)
+    mc = ((bc & _FRAC) | _HIDDEN) << np.int32(5)
+    mc = mc if ec != 0 else np.int32(0)
+    md = ((bd & _FRAC) | _HIDDEN) << np.int32(5)
+    md = md if ed != 0 else np.int32(0)
     ma = ma >> _shift(top - ea)
     mb = mb >> _shift(top - eb)
     mc = mc >> _shift(top - ec)
     md = md >> _shift(top - ed)
     s = ((-ma if ba < 0 else ma) + (-mb if bb < 0 else mb)
          + (-mc if bc < 0 else mc) + (-md if bd < 0 else md))
-    # The exact sum: |s| < 2^31 units of 2^(top - 155), exact in float64; then truncated.
-    r = _finish(np.float64(s) * _pow2(top - 155))
-    r = _NINF if ninf else r
-    r = _PINF if pinf else r
-    r = _NAN if (nan | (pinf & ninf)) else r
-    return _float(r)
+    # The exact sum: |s| < 2^31 units of 2^(top - 155) (four addends below 2^29: int32 lanes,
+    # which AVX2 converts to float64 in a vector), exact in float64; then truncated.
+    r = _finish(np.float64(s) * _pow2(np.int64(top) - 155))
+    return _float(_special(r, (pinf + ninf + nan) > 0, pinf, ninf, nan))
+
+
+@jit
+def _sum2(a: np.float32, b: np.float32) -> np.float32:
+    """`_sum4` of two addends, written out for ADD and MAD (half the work)."""
+    _inline()
+    ba = _daz_bits(_bits(a))
+    bb = _daz_bits(_bits(b))
+    ea = (ba >> 23) & np.int32(0xFF)
+    eb = (bb >> 23) & np.int32(0xFF)
+    special = (ea == 255) | (eb == 255)
+    ea = np.int32(0) if ea == 255 else ea
+    eb = np.int32(0) if eb == 255 else eb
+    top = ea if ea > eb else eb
+    ma = ((ba & _FRAC) | _HIDDEN) << np.int32(5)
+    ma = ma if ea != 0 else np.int32(0)
+    mb = ((bb & _FRAC) | _HIDDEN) << np.int32(5)
+    mb = mb if eb != 0 else np.int32(0)
+    ma = ma >> _shift(top - ea)
+    mb = mb >> _shift(top - eb)
+    s = (-ma if ba < 0 else ma) + (-mb if bb < 0 else mb)
+    r = _finish(np.float64(s) * _pow2(np.int64(top) - 155))
+    return _float(_special(r, special, _count_pinf(ba) + _count_pinf(bb),
+                           _count_ninf(ba) + _count_ninf(bb),
+                           _count_nan(ba) + _count_nan(bb)))
 
 
 @jit
 def add(a: np.float32, b: np.float32) -> np.float32:
     """ADD: the adder on a and b (1 + -(2^-24 + 2^-29) = 0x3F7FFFFF; -0 + -0 = +0)."""
     _inline()
-    return _sum4(a, b, np.float32(0.0), np.float32(0.0))
+    return _sum2(a, b)
 
 
 @jit
@@ -261,7 +320,7 @@ def mad(a: np.float32, b: np.float32, c: np.float32) -> np.float32:
     """MAD, not fused: the product truncated to float32 by the MUL rule, then the adder
     (FLT_MAX * 2 - FLT_MAX = 0: the product is FLT_MAX before the addition)."""
     _inline()
-    return _sum4(mul(a, b), c, np.float32(0.0), np.float32(0.0))
+    return _sum2(mul(a, b), c)
 
 
 @jit

@@ -66,6 +66,8 @@ _TRUNC30 = np.int64(-(1 << 30))  # ... and one more: a 23-bit significand (RSQ)
 _F64_FLT_MIN = np.int64(897 << 52)  # 2^-126
 _F64_2P128 = np.int64(1151 << 52)  # 2^128
 _F64_INF = np.int64(2047 << 52)
+_SHIFTER = 6755399441055744.0  # 1.5 * 2^52
+_SHIFTER_BITS = np.int64(0x4338000000000000)
 #: The adder's window: bits kept below the largest addend's leading bit (2^-28 of it).
 WINDOW_BITS = 28
 _ALIGN_LIMIT = np.int32(31)  # shifting a 29-bit aligned significand by 31 leaves nothing
@@ -200,6 +202,15 @@ def dst_y(a: np.float32, b: np.float32) -> np.float32:
 # --------------------------------------------------------------------------- the adder
 
 @jit
+def _exact_f64(s: np.int64) -> np.float64:
+    """An integer below 2^51 in magnitude as a float64, by the 1.5 * 2^52 trick: int64 and
+    float64 additions only, which vectorise on AVX2 (its int64-to-double conversion does
+    not)."""
+    _inline()
+    return fmath.f64_from_bits(np.int64(s) + _SHIFTER_BITS) - _SHIFTER
+
+
+@jit
 def _count_pinf(b: np.int32) -> np.int32:
     _inline()
     return np.int32(b == _PINF)
@@ -279,7 +290,7 @@ def _sum4(a: np.float32, b: np.float32, c: np.float32, d: np.float32) -> np.floa
          + (-mc if bc < 0 else mc) + (-md if bd < 0 else md))
     # The exact sum: |s| < 2^31 units of 2^(top - 155) (four addends below 2^29: int32 lanes,
     # which AVX2 converts to float64 in a vector), exact in float64; then truncated.
-    r = _finish(np.float64(s) * _pow2(np.int64(top) - 155))
+    r = _finish(_exact_f64(s) * _pow2(np.int64(top) - 155))
     return _float(_special(r, (pinf + ninf + nan) > 0, pinf, ninf, nan))
 
 
@@ -302,7 +313,7 @@ def _sum2(a: np.float32, b: np.float32) -> np.float32:
     ma = ma >> _shift(top - ea)
     mb = mb >> _shift(top - eb)
     s = (-ma if ba < 0 else ma) + (-mb if bb < 0 else mb)
-    r = _finish(np.float64(s) * _pow2(np.int64(top) - 155))
+    r = _finish(_exact_f64(s) * _pow2(np.int64(top) - 155))
     return _float(_special(r, special, _count_pinf(ba) + _count_pinf(bb),
                            _count_ninf(ba) + _count_ninf(bb),
                            _count_nan(ba) + _count_nan(bb)))

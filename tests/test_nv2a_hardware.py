@@ -294,3 +294,12 @@ def test_oracle_knows_the_probes() -> None:
     assert oracle_mul(0xBF800800, 0x3F800C00) == 0xBF801400
     x = struct.unpack("<I", struct.pack("<f", -102.329994))[0]
     assert oracle_sum([0xC0151EB8, 0xC2C80000]) == x and math.isfinite(_f32(x))
+
+
+def test_summary_lists_every_policy_and_the_model() -> None:
+    sample = ([v for v in VECTORS if v.op in ("ADD", "MIN")][:10]
+              + [v for v in VECTORS if v.group == "rounding"][:10])
+    text = hw.summary(vectors=sample)
+    assert "hardware records:" in text and "rounding probes:" in text
+    for name in (*NAMES, hw.MODEL):
+        assert text.count(name) == 2, name

@@ -34,6 +34,7 @@ from ..asm.ir import Instruction, Program, RegFile, SrcReg
 from ..asm.isa import HPOS, OUTPUT_NAMES
 from ..sim import nv2a_arith as na
 from ..sim.api import run
+from ..sim.numerics import NAMES
 
 VECTOR_FILES = ("nv2a_machine.json", "nv2a_rounding.json")
 COMPONENTS = "xyzw"
@@ -415,3 +416,19 @@ def shares_table(reports: Sequence[HardwareReport], by_class: bool = False) -> s
         lines.append(f"{cls:<18} {n:>4} "
                      + " ".join(f"{r.share(op_class=cls):>11.1%}" for r in reports))
     return "\n".join(lines)
+
+
+def summary(names: Iterable[str] | None = None, vectors: Sequence[Vector] | None = None,
+            **options: Any) -> str:
+    """The shares table of every numerics policy (``names``, default all of them) through
+    `vpasm.run`, and of the NV2A model directly, on the records and on the rounding probes
+    apart."""
+    vs = load() if vectors is None else vectors
+    chosen = list(NAMES if names is None else names)
+    parts = []
+    for title, subset in (("hardware records", [v for v in vs if v.group != "rounding"]),
+                          ("rounding probes", [v for v in vs if v.group == "rounding"])):
+        if subset:
+            reports = [*compare(chosen, subset, **options), report(None, subset)]
+            parts.append(f"{title}:\n{shares_table(reports)}")
+    return "\n\n".join(parts)

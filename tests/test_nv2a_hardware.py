@@ -301,5 +301,6 @@ def test_summary_lists_every_policy_and_the_model() -> None:
               + [v for v in VECTORS if v.group == "rounding"][:10])
     text = hw.summary(vectors=sample)
     assert "hardware records:" in text and "rounding probes:" in text
+    rows = [line.split("  ")[0] for line in text.splitlines()]
     for name in (*NAMES, hw.MODEL):
-        assert text.count(name) == 2, name
+        assert rows.count(name) == 2, name

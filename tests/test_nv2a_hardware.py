@@ -164,6 +164,8 @@ def _v(bits: int) -> np.float32:
      0x00000000),  # 2^32 - 2^32 + 2^-32 = 0
     (na.mul, (0x80000000, 0x7FC00000), 0x00000000),  # 0 * NaN = +0
     (na.abs, (0xFFC00000,), 0x7FC00000),
+    (na.sub, (0x3F800000, 0x33840000), 0x3F7FFFFF),  # 1 - (2^-24 + 2^-29), as ADD
+    (na.sub, (0x80000000, 0x00000000), 0x00000000),  # -0 - +0 = +0
 ])
 def test_named_rule(fn: object, args: tuple[int, ...], want: int) -> None:
     assert _bits(hw.call(fn, *map(_v, args))) == want

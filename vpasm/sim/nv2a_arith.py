@@ -327,6 +327,13 @@ def add(a: np.float32, b: np.float32) -> np.float32:
 
 
 @jit
+def sub(a: np.float32, b: np.float32) -> np.float32:
+    """SUB (NV_vertex_program1_1): the NV2A has it as ADD with b's sign bit flipped."""
+    _inline()
+    return _sum2(a, neg(b))
+
+
+@jit
 def mad(a: np.float32, b: np.float32, c: np.float32) -> np.float32:
     """MAD, not fused: the product truncated to float32 by the MUL rule, then the adder
     (FLT_MAX * 2 - FLT_MAX = 0: the product is FLT_MAX before the addition)."""

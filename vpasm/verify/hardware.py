@@ -282,14 +282,10 @@ def _each(fn: Any) -> Callable[..., list[Any]]:
     return lambda *s: [call(fn, *(x[i] for x in s)) for i in range(4)]
 
 
-def _sub(a: list[Any], b: list[Any]) -> list[Any]:
-    return [call(na.add, a[i], call(na.neg, b[i])) for i in range(4)]
-
-
 _OPS: dict[str, Callable[..., list[Any]]] = {
     "MOV": _each(na.mov), "ADD": _each(na.add), "MUL": _each(na.mul), "MAD": _each(na.mad),
     "MIN": _each(na.min), "MAX": _each(na.max), "SLT": _each(na.slt), "SGE": _each(na.sge),
-    "ABS": _each(na.abs), "SUB": _sub,
+    "ABS": _each(na.abs), "SUB": _each(na.sub),
     "DP3": lambda a, b: [call(na.dp3, *a[:3], *b[:3])] * 4,
     "DPH": lambda a, b: [call(na.dph, *a[:3], *b[:4])] * 4,
     "DP4": lambda a, b: [call(na.dp4, *a, *b)] * 4,

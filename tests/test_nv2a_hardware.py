@@ -1,4 +1,4 @@
-"""The NV2A model (`vpasm.sim.nv2a_arith`) against the machine: every hardware record and
+"""The NV2A model (`vpasm.sim.policies.nv2a`) against the machine: every hardware record and
 rounding probe of spec/conformance/nv2a_*.json, and the adder rule against an exact-rational
 oracle written here.
 
@@ -25,8 +25,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vpasm.sim import nv2a_arith as na
 from vpasm.sim.numerics import NAMES
+from vpasm.sim.policies import nv2a as na
 from vpasm.verify import hardware as hw
 
 VECTORS = hw.load()

@@ -14,8 +14,8 @@ import numba
 import numpy as np
 import pytest
 
-from vpasm.sim import nv2a_arith as na
 from vpasm.sim.backends import scalar as sc
+from vpasm.sim.policies import nv2a as na
 
 N = 1 << 20
 jit = numba.njit(cache=False, nogil=True, error_model="numpy")

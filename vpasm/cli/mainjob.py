@@ -26,6 +26,7 @@ from .._io import SOURCE_TREE, shipped, write_atomic
 from ..asm.errors import VPError
 from ..scene.layouts import LectureLighting
 from ..scene.meshes import tetra_sphere
+from ..sim import policies
 from ..sim.numerics import NAMES
 
 _T = TypeVar("_T")
@@ -64,11 +65,16 @@ def lecture_lighting(out_dir: Path, depth: int = 6) -> dict[str, np.ndarray]:
             lambda policy=numerics: run(program, attrs, constants, numerics=policy))
         print(f"  {numerics:5s}: first run {first:.1f} ms (one-off {max(first - steady, 0):.1f}"
               f" ms), then {steady:.1f} ms a run")
-    spec, exact = results["spec"], results["exact"]
+    spec, exact = results[policies.default()], results[policies.reference()]
     expected = scene.expected_color(sphere.normals)
-    for name in ("HPOS", "COL0"):
-        err = np.abs(spec[name].astype(np.float64) - exact[name]).max()
-        print(f"  {name}: max |spec - exact| = {err:.3g}")
+    for numerics in NAMES:
+        if numerics == policies.reference():
+            continue
+        errs = []
+        for name in ("HPOS", "COL0"):
+            err = np.abs(results[numerics][name].astype(np.float64) - exact[name]).max()
+            errs.append(f"o[{name}] {err:.3g}")
+        print(f"  max |{numerics} - {policies.reference()}|: {', '.join(errs)}")
     col_err = np.abs(exact["COL0"][:, :3] - expected).max()
     print(f"  COL0 (exact) vs the Blinn-Phong equation in float64: max error {col_err:.3g}")
     col = np.clip(spec["COL0"][:, :3], 0, 1)

@@ -17,6 +17,7 @@ from rich.table import Table
 
 from .._io import json_text
 from ..asm.errors import InputError
+from ..sim import policies
 from .common import UsageError, print_table
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
@@ -331,7 +332,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--size", type=parse_size, metavar="WxH", help="picture size in pixels")
     r.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd",
                    help="the executor that runs the vertex program (default simd)")
-    r.add_argument("--numerics", choices=("spec", "fast", "exact"), default="spec")
+    r.add_argument("--numerics", choices=policies.names(), default=policies.default())
     r.add_argument("--samples", type=parse_samples, metavar="N",
                    help="multisampling: 0 (none) or 1, 2, 4, 8, 16 samples per pixel "
                    "(default: the scene's [render].samples)")
@@ -369,7 +370,7 @@ spreading the work (the rows are the same either way):
     v.add_argument("scene", metavar="SCENE",
                    help=_scene_help("a scene file (SCENE.toml), or a folder of them to sweep"))
     v.add_argument("--backend", choices=("simd", "reference", "gl"), default="simd")
-    v.add_argument("--numerics", choices=("spec", "fast", "exact"), default="spec")
+    v.add_argument("--numerics", choices=policies.names(), default=policies.default())
     v.add_argument("--against", choices=("equation", "mesa", "both"), default="equation",
                    help="the witness: vpasm's float64 lighting equation (default), OpenGL's "
                    "fixed-function pipeline on Mesa, or both (one scene file)")

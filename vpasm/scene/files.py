@@ -228,13 +228,16 @@ class Scene:
                 out[index] = obj.colors
         return out
 
-    def run(self, obj: SceneObject, backend: str = "simd", numerics: str = "spec",
+    def run(self, obj: SceneObject, backend: str = "simd", numerics: str | None = None,
             outputs: Sequence[str] | None = None) -> dict[str, np.ndarray]:
         """Run the program over ``obj``'s vertices; only ``outputs`` (default: the scene's)
         are computed."""
+        from ..sim import policies
         from ..sim.backends import full_attribute
         from ..sim.numerics import get as numerics_policy
         from ..sim.runtime import fill_attribute, run
+
+        numerics = numerics or policies.default()
 
         wanted = list(outputs if outputs is not None else self.outputs)
         attributes = self.vertex_attributes(obj)

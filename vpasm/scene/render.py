@@ -232,7 +232,7 @@ class RenderResult:
         return png_bytes(self.image)
 
 
-def render_scene(scene: Scene, *, backend: str = "simd", numerics: str = "spec",
+def render_scene(scene: Scene, *, backend: str = "simd", numerics: str | None = None,
                  shading: str | None = None, size: tuple[int, int] | None = None,
                  samples: int | None = None) -> RenderResult:
     """Run ``scene``'s program over every object on ``backend`` and rasterize the outputs.
@@ -315,7 +315,7 @@ class Comparison:
 
 
 def compare_backends(scene: Scene, backend: str = "simd", other: str = "gl", *,
-                     numerics: str = "spec", shading: str | None = None,
+                     numerics: str | None = None, shading: str | None = None,
                      size: tuple[int, int] | None = None) -> Comparison:
     """Render ``scene`` with the vertex stage on ``backend`` and on ``other``."""
     a = render_scene(scene, backend=backend, numerics=numerics, shading=shading, size=size)

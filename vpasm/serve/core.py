@@ -54,6 +54,7 @@ from ..scene.files import SCENES, Scene, SceneObject, scene_from_dict
 from ..scene.meshes import Mesh
 from ..scene.render import DrawItem, error_image, rasterize
 from ..scene.terms import LectureTerms
+from ..sim import policies
 
 #: The largest request body the server reads (bytes), and the longest program text (characters):
 #: a program has at most 128 instructions, which fit in a few kilobytes even with comments.
@@ -65,7 +66,7 @@ MAX_DEPTH: Final = max(d for d in range(10) if 12 * 4**d <= MAX_VERTICES)
 DEFAULT_DEPTH: Final = 5  # the lecture scene's own sphere (12 288 vertices)
 MIN_SIDE, MAX_SIDE, DEFAULT_SIDE = 64, 1024, 512
 SHADINGS: Final = ("smooth", "flat", "wire")
-NUMERICS: Final = ("spec", "fast", "exact")  # the command line's choices
+NUMERICS: Final = policies.names()  # the command line's choices: every registered policy
 VIEWS: Final = ("color", "difference")
 #: The name scene-rule messages start with (``page: [lecture].n_s: expected ...``).
 PAGE: Final = "page"
@@ -214,7 +215,7 @@ class SceneRequest:
     source: str
     depth: int = DEFAULT_DEPTH
     shading: str = "smooth"
-    numerics: str = "spec"
+    numerics: str = policies.default()
     view: str = "color"
     size: int = DEFAULT_SIDE
     terms: Mapping[str, Any] = dataclasses.field(default_factory=dict)
@@ -489,12 +490,12 @@ def difference(scene: Scene, numerics: str, got: Mapping[str, np.ndarray],
         raise InputError("the difference view compares o[COL0], which this program never "
                          "writes")
     obj = scene.objects[0]
-    exact = run_object(scene, obj, "exact", ["COL0"], work)["COL0"]
+    exact = run_object(scene, obj, policies.reference(), ["COL0"], work)["COL0"]
     constants, sides = scene.constants(obj), []
     for part in chunks(obj):
         work.check()
         inputs = prepare(scene.program, scene.vertex_attributes(part), constants, ["COL0"],
-                         "exact", part.mesh.vertex_count)
+                         policies.reference(), part.mesh.vertex_count)
         sides.append(output_bounds(inputs)[0][OUTPUT_INDEX["COL0"]])
     side = np.concatenate(sides) / 2.0
     with np.errstate(all="ignore"):

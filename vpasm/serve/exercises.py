@@ -26,6 +26,7 @@ import numpy as np
 from .. import parse, run
 from ..asm.analysis import live_masks, usage
 from ..asm.isa import OUTPUT_INDEX
+from ..sim import policies
 from .core import NUMERICS, RequestError, json_object, only_keys, source_of
 
 #: |answer - float64| allowed per component: relative to the answer's size, at least absolute.
@@ -260,8 +261,10 @@ CHOICES: Final[dict[str, ChoiceExercise]] = {e.id: e for e in (
 
 
 def listing() -> dict[str, Any]:
+    """The exercises, and the numerics policies a card offers (the registry's)."""
     return {"exercises": [*(e.as_json() for e in EXERCISES.values()),
-                          *(e.as_json() for e in CHOICES.values())]}
+                          *(e.as_json() for e in CHOICES.values())],
+            "numerics": list(NUMERICS)}
 
 
 def choice_pictures(exercise_id: str) -> dict[str, Any]:
@@ -321,7 +324,7 @@ def check_exercise(exercise_id: str, doc: Any) -> dict[str, Any]:
     e = EXERCISES[exercise_id]
     doc = json_object(doc)
     only_keys(doc, ("source", "numerics"), "the request")
-    numerics = doc.get("numerics", "spec")
+    numerics = doc.get("numerics", policies.default())
     if numerics not in NUMERICS:
         raise RequestError(f"numerics: expected one of {', '.join(NUMERICS)}")
     program = parse(source_of(doc), "answer.vp")

@@ -31,6 +31,7 @@ from ..asm.errors import VPError
 from ..scene.files import SCENES, Scene, scene_from_dict
 from ..scene.layouts import BUILTIN_PROGRAMS
 from ..scene.render import render_scene
+from ..sim import policies
 from ..sim.numerics import NAMES
 from .core import (
     MAX_DEPTH,
@@ -199,7 +200,7 @@ def render(ws: Workspace, doc: Any) -> dict[str, Any]:
     doc = json_object(doc)
     only_keys(doc, KEYS, "the request")
     source = source_of(doc)
-    numerics = doc.get("numerics", "spec")
+    numerics = doc.get("numerics", policies.default())
     if numerics not in NAMES:
         raise RequestError(f"numerics: expected one of {', '.join(NAMES)}, got "
                            f"{_kind(numerics)}")
@@ -255,7 +256,7 @@ def pick(ws: Workspace, doc: Any) -> dict[str, Any]:
     if click is None:
         raise RequestError("click: missing (the clicked pixel)")
     x, y = _click(doc, scene.render.size)
-    numerics = doc.get("numerics", "spec")
+    numerics = doc.get("numerics", policies.default())
     best: tuple[float, int, int] | None = None
     for k, obj in enumerate(scene.objects):
         hpos = scene.run(obj, numerics=numerics, outputs=["HPOS"])["HPOS"]

@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import parse, trace
 from ..asm.isa import ATTRIB_CANONICAL
+from ..sim import policies
 from ..sim.numerics import NAMES
 from . import core, exercises, scenes
 from .core import RequestError, Workspace, _kind, json_object, source_of
@@ -34,7 +35,7 @@ def _whole(doc: dict[str, Any], key: str, hi: int, default: int, what: str) -> i
 
 
 def _numerics(doc: dict[str, Any]) -> str:
-    value = doc.get("numerics", "spec")
+    value = doc.get("numerics", policies.default())
     if value not in NAMES:
         raise RequestError(f"numerics: expected one of {', '.join(NAMES)}, got {_kind(value)}")
     return str(value)

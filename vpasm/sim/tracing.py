@@ -26,6 +26,7 @@ from ..asm.isa import NUM_OUTPUTS, NUM_PARAMS, OUTPUT_NAMES
 from ..asm.printer import format_instruction
 from ..asm.semantics import Executed, Machine
 from . import numerics as nm
+from . import policies
 from .backends.reference import machine
 from .runtime import ProgramLike, prepare, run
 
@@ -86,12 +87,12 @@ class Trace(list[TraceStep]):
     the very numbers ``vpasm trace --json`` prints."""
 
     def __init__(self, steps: Iterable[TraceStep] = (), *, program: Program | None = None,
-                 numerics: str = "spec", initial: Mapping[str, Value] | None = None,
+                 numerics: str | None = None, initial: Mapping[str, Value] | None = None,
                  reads: Iterable[tuple[Access, ...]] = (), writes: Iterable[Access] = ()
                  ) -> None:
         super().__init__(steps)
         self.program = program
-        self.numerics = numerics
+        self.numerics = numerics or policies.default()
         #: Every register's value before the first instruction: the v[] and c[] read (shown
         #: from step 0) and those the program writes (shown once written).
         self.initial: dict[str, Value] = dict(initial or {})

@@ -14,6 +14,7 @@ from ..asm.errors import InputError
 from ..asm.ir import DstReg, Instruction, Program, RegFile, SrcReg
 from ..asm.isa import OUTPUT_INDEX, OUTPUT_NAMES
 from ..asm.printer import format_instruction
+from ..sim import policies as registry
 from ..sim.backends import RunInputs, get_executor
 from ..sim.runtime import ProgramLike, as_program, check_memory, prepare, vertex_count
 from .tolerance import output_bounds
@@ -118,19 +119,23 @@ def compare(a: np.ndarray, b: np.ndarray, bound: np.ndarray
 
 def crosscheck(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
                constants: Any = None, n: int = 4096, seed: int = 0, extremes: bool = False,
-               outputs: Iterable[int | str] | None = None, policies: tuple[str, ...] = (
-                   "fast", "spec"), name: str = "<program>", locate: bool = True
+               outputs: Iterable[int | str] | None = None,
+               policies: tuple[str, ...] | None = None, name: str = "<program>",
+               locate: bool = True
                ) -> CrossReport:
     """simd vs gl under each policy, per output register, on given or random inputs.
 
     Without ``attributes``, ``n`` vertices of random attributes (and random constants unless
     ``constants`` is given); with attributes, their vertex count, or ``n`` when every one is a
-    single value. ``policies`` are spec and/or fast (gl computes in float32: not exact)."""
+    single value. ``policies`` are those the GL backend runs (the registry's ``gl_names``: spec
+    and fast, float32), by default all of them."""
     prog = as_program(program)
     n = vertex_count(n)
+    runnable = registry.gl_names()
+    policies = runnable if policies is None else tuple(policies)
     for policy in policies:
-        if policy not in ("spec", "fast"):
-            raise InputError(f"crosscheck policy {policy!r}: gl runs spec or fast (float32)")
+        if policy not in runnable:
+            raise InputError(f"crosscheck policy {policy!r}: gl runs {' or '.join(runnable)}")
     if attributes is None:
         count: int | None = None  # the random arrays' n
         check_memory(memory_needed(prog, n, policies, outputs, random=True),

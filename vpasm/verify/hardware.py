@@ -11,7 +11,7 @@ are finite normal numbers of one sign.
 
 Two ways to evaluate a vector: `run_vector` runs the program through `vpasm.run` under a
 numerics policy (what a user gets), `model_vector` interprets it directly on the scalar
-functions of `vpasm.sim.nv2a_arith` (the NV2A model), without a policy. `report` gathers the
+functions of `vpasm.sim.policies.nv2a` (the NV2A model), without a policy. `report` gathers the
 outcome of every record for one evaluation; `compare` and `shares_table` put several side by
 side.
 """
@@ -32,9 +32,9 @@ from ..asm import parse
 from ..asm.errors import InputError
 from ..asm.ir import Instruction, Program, RegFile, SrcReg
 from ..asm.isa import HPOS, OUTPUT_NAMES
-from ..sim import nv2a_arith as na
 from ..sim.api import run
 from ..sim.numerics import NAMES
+from ..sim.policies import nv2a as na
 
 VECTOR_FILES = ("nv2a_machine.json", "nv2a_rounding.json")
 COMPONENTS = "xyzw"
@@ -218,7 +218,7 @@ _APPLY4 = {1: _t1, 3: _t3}
 
 
 def call(fn: Any, *args: Any) -> np.float32:
-    """``fn(*args)`` of a `vpasm.sim.nv2a_arith` function returning one float32, its bits
+    """``fn(*args)`` of a `vpasm.sim.policies.nv2a` function returning one float32, its bits
     intact (a float32 NaN's payload included)."""
     out = np.zeros(1, dtype=np.float32)
     _APPLY[len(args)](fn, np.array(args, dtype=np.float32), out)
@@ -226,14 +226,14 @@ def call(fn: Any, *args: Any) -> np.float32:
 
 
 def call4(fn: Any, *args: Any) -> list[np.float32]:
-    """The four results of `nv2a_arith.exp`, `log` or `lit`, bits intact."""
+    """The four results of `nv2a.exp`, `log` or `lit`, bits intact."""
     out = np.zeros(4, dtype=np.float32)
     _APPLY4[len(args)](fn, np.array(args, dtype=np.float32), out)
     return list(out)
 
 
 class _Model:
-    """The vector's program interpreted on `vpasm.sim.nv2a_arith`, one vertex."""
+    """The vector's program interpreted on `vpasm.sim.policies.nv2a`, one vertex."""
 
     def __init__(self, vector: Vector) -> None:
         f32 = np.float32
@@ -299,7 +299,7 @@ _OPS: dict[str, Callable[..., list[Any]]] = {
 
 def model_vector(vector: Vector) -> list[int]:
     """o[HPOS]'s bits with the vector's program interpreted directly on the NV2A model
-    (`vpasm.sim.nv2a_arith`), no numerics policy involved."""
+    (`vpasm.sim.policies.nv2a`), no numerics policy involved."""
     prog: Program = parse(vector.program)
     m = _Model(vector)
     with np.errstate(all="ignore"):

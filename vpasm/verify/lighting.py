@@ -31,6 +31,7 @@ from ..asm.errors import InputError
 from ..scene.files import SCENES, Scene, load_scene
 from ..scene.render import Comparison
 from ..scene.terms import Light, LightModel, Material, unit
+from ..sim import policies
 from .tolerance import APPX, EPS32, RCP_REL
 
 F64 = NDArray[np.float64]
@@ -652,8 +653,9 @@ def _report(t: _Tally, scene: Scene, backend: str, numerics: str) -> LightingRep
         note_counts=tuple((k, t.counts[k]) for k in DEPARTURES if k in t.counts))
 
 
-def _validate(scene: Scene, backend: str, numerics: str, witnesses: Sequence[str]
+def _validate(scene: Scene, backend: str, numerics: str | None, witnesses: Sequence[str]
               ) -> list[LightingReport]:
+    numerics = numerics or policies.default()
     for w in witnesses:
         if w not in WITNESSES:
             raise InputError(f"no witness {w!r} to validate against; expected one of "
@@ -696,7 +698,7 @@ def _validate(scene: Scene, backend: str, numerics: str, witnesses: Sequence[str
     return [_report(t, scene, backend, numerics) for t in tallies]
 
 
-def validate_lighting(scene: Scene, backend: str = "simd", numerics: str = "spec",
+def validate_lighting(scene: Scene, backend: str = "simd", numerics: str | None = None,
                       against: str = "equation") -> LightingReport:
     """Run ``scene``'s program over every object's mesh and compare o[COL0] (and o[BFC0] with
     two-sided lighting) with a witness: ``equation`` (`fixed_function` for the scene's lights
@@ -713,7 +715,7 @@ def validate_lighting(scene: Scene, backend: str = "simd", numerics: str = "spec
     return _validate(scene, backend, numerics, (against,))[0]
 
 
-def validate_lighting_both(scene: Scene, backend: str = "simd", numerics: str = "spec"
+def validate_lighting_both(scene: Scene, backend: str = "simd", numerics: str | None = None
                            ) -> BothReports:
     """`validate_lighting` against the equation and against Mesa, on one run of the
     program."""
@@ -732,7 +734,7 @@ def mesa_colors(scene: Scene) -> list[dict[str, np.ndarray]]:
             for obj in scene.objects]
 
 
-def compare_with_mesa(scene: Scene, backend: str = "simd", numerics: str = "spec", *,
+def compare_with_mesa(scene: Scene, backend: str = "simd", numerics: str | None = None, *,
                       shading: str | None = None, size: tuple[int, int] | None = None
                       ) -> Comparison:
     """The program's picture of ``scene``, OpenGL's fixed-function picture of it (Mesa's
@@ -745,6 +747,7 @@ def compare_with_mesa(scene: Scene, backend: str = "simd", numerics: str = "spec
                          "not")
     if size is not None:
         scene = scene.resized(size)
+    numerics = numerics or policies.default()
     program = render_scene(scene, backend=backend, numerics=numerics, shading=shading)
     fixed = render_colors(scene, mesa_colors(scene), shading=shading)
     name = scene.program_name.rsplit("/", 1)[-1]
@@ -753,7 +756,7 @@ def compare_with_mesa(scene: Scene, backend: str = "simd", numerics: str = "spec
                            "GL fixed function (Mesa)", "difference x16"))
 
 
-def lecture_validation_summary(backend: str = "simd", numerics: str = "spec") -> str:
+def lecture_validation_summary(backend: str = "simd", numerics: str | None = None) -> str:
     """The lighting-validation summary of programs/lecture_lighting.vp under the lecture
     scene (examples/scenes/lecture.toml), for the main job."""
     return validate_lighting(load_scene(SCENES / "lecture.toml"), backend, numerics).summary()

@@ -31,10 +31,15 @@ from ..asm.isa import HPOS, OUTPUT_NAMES
 from ..asm.nv2a import Microcode, encode, lower
 from ..asm.nv2a.layout import CONSTANT_BASE, NUM_HW_CONSTANTS, OUTPUT_TO_HW, attribute_map
 from ..asm.semantics import Arithmetic, Machine
+from ..sim import policies
 from ..sim.backends import RunInputs
 from ..sim.runtime import run, run_state_program
 from .crosscheck import compare, random_inputs
 from .tolerance import INF, Bounded, BoundReads, Bounds
+
+#: The emulator is judged against the spec's reading (the default policy), which its departures
+#: are measured from.
+SPEC = policies.default()
 
 # ----------------------------------------------------------------------------- the emulator
 
@@ -386,9 +391,9 @@ def check_emulator(program: Program, attributes: Mapping[int, np.ndarray] | None
     low = lower(program)
     if program.is_state_program:
         v0 = attrs[0][0] if 0 in attrs else np.array([0, 0, 0, 1], dtype=np.float32)
-        ours = run_state_program(program, consts, v0.tolist(), numerics="spec")
+        ours = run_state_program(program, consts, v0.tolist(), numerics=SPEC)
         theirs = emulate_state(mc, consts, v0.tolist())
-        reads = _MarkedReads(RunInputs(low, 1, {0: v0.reshape(1, 4)}, consts, (), "spec"),
+        reads = _MarkedReads(RunInputs(low, 1, {0: v0.reshape(1, 4)}, consts, (), SPEC),
                              state=True)
         Machine(low, Marks(1), reads).run()
         for k in sorted({i.dst.index for i in program.instructions
@@ -398,11 +403,11 @@ def check_emulator(program: Program, attributes: Mapping[int, np.ndarray] | None
         return report
     written = sorted({i.dst.index for i in program.instructions
                       if i.dst.file is RegFile.OUTPUT} | {HPOS})
-    ours = run(program, attrs, consts, outputs=written, numerics="spec",
+    ours = run(program, attrs, consts, outputs=written, numerics=SPEC,
                n=None if attrs else n)
     theirs = emulate(mc, attrs, consts, n)
     inputs = RunInputs(low, n, {k: a if a.shape[0] == n else np.broadcast_to(a, (n, 4))
-                                for k, a in attrs.items()}, consts, tuple(written), "spec")
+                                for k, a in attrs.items()}, consts, tuple(written), SPEC)
     m = Machine(low, Marks(n), _MarkedReads(inputs)).run()
     for o in written:
         _judge(report, f"o[{OUTPUT_NAMES[o]}]", ours[OUTPUT_NAMES[o]], theirs[o],

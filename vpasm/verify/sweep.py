@@ -29,6 +29,7 @@ from typing import Any, Final
 
 from ..asm.errors import InputError, VPError
 from ..scene.files import SCENES, Scene, load_scene, scene_from_dict
+from ..sim import policies
 from ..sim.stream import dask_cluster
 from .lighting import WorstVertex, validate_lighting
 
@@ -303,7 +304,7 @@ def _dask(points: Sequence[SweepPoint], backend: str, numerics: str, address: st
         return list(client.gather(futures))
 
 
-def sweep(points: Iterable[SweepPoint], backend: str = "simd", numerics: str = "spec", *,
+def sweep(points: Iterable[SweepPoint], backend: str = "simd", numerics: str | None = None, *,
           jobs: int | None = None, dask: str | None = None, timeout: float = 10.0
           ) -> list[SweepRow]:
     """`validate_lighting` on every point, one `SweepRow` each, in the points' order.
@@ -314,10 +315,10 @@ def sweep(points: Iterable[SweepPoint], backend: str = "simd", numerics: str = "
     todo = list(points)
     if jobs is not None and jobs < 1:
         raise InputError(f"jobs: {jobs}: a sweep needs 1 or more processes")
-    if backend == "gl" and numerics == "exact":
+    if backend == "gl" and numerics is not None and numerics not in policies.gl_names():
         # vpasm.run's rule, said once for the sweep rather than once in every row.
-        raise InputError("the gl backend computes in float32, so it cannot run numerics "
-                         "'exact' (float64); use spec or fast on gl, or exact on simd or "
+        raise InputError(f"the gl backend cannot run numerics {numerics!r}; use one of "
+                         f"{', '.join(policies.gl_names())} on gl, or {numerics} on simd or "
                          "reference")
     runnable = [p for p in todo if p.scene is not None]
     if dask is not None and runnable:

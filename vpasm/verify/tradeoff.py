@@ -51,7 +51,7 @@ from ..asm.analysis import live_masks, usage
 from ..asm.errors import InputError
 from ..asm.ir import Program, RegFile
 from ..asm.isa import OUTPUT_INDEX, OUTPUT_NAMES
-from ..sim import numerics
+from ..sim import numerics, policies
 from ..sim.backends import simd
 from ..sim.runtime import output_index, prepare, run
 from ..sim.tracing import check_finite
@@ -60,7 +60,7 @@ from .crosscheck import compare, random_inputs, ulp_distance
 from .tolerance import output_bounds
 
 POLICIES = numerics.NAMES
-EXACT = "exact"  # the ground truth every row is measured against (its bits define "exact")
+EXACT = policies.reference()  # the ground truth every row is measured against
 F32_SPECIALS = (0.0, -0.0, 2.0**-130, -(2.0**-130), 2.0**-149, 3.4028235e38, -3.4028235e38,
                 math.inf, -math.inf, math.nan, 1.0, -1.0)
 
@@ -226,14 +226,14 @@ def program_workload(program: Program, name: str, attributes: Mapping[int | str,
     """A program over given inputs, or over random ones (the cross-check's draw) where no
     attribute is given."""
     if attributes:
-        inputs = prepare(program, attributes, constants, outputs, "exact", None)
+        inputs = prepare(program, attributes, constants, outputs, EXACT, None)
         n = inputs.n
         batch = (dict(attributes), inputs.constants, n)
     else:
         attrs, consts = random_inputs(program, n, seed, extremes=False)
         if constants is not None:
             consts = prepare(program, {k: v[:1] for k, v in attrs.items()}, constants, outputs,
-                             "exact", 1).constants
+                             EXACT, 1).constants
         batch = (attrs, consts, n)
     wanted = _names(outputs) if outputs else tuple(usage(program).outputs)
     return Workload(program, name, (batch,), wanted)
@@ -247,9 +247,7 @@ def combinations(threads: int, gl: bool) -> list[Combination]:
         for p in POLICIES:
             out += [Combination("simd", tier, p, t) for t in sorted({1, threads})]
     if gl:
-        # Every policy: one GL cannot run (float64) refuses with an InputError, which `measure`
-        # reports as not measured rather than guessing here which policies GL follows.
-        out += [Combination("gl", "gl", p) for p in POLICIES]
+        out += [Combination("gl", "gl", p) for p in policies.gl_names()]
     return out
 
 
@@ -361,7 +359,7 @@ def extreme_batch(w: Workload) -> tuple[dict[int, np.ndarray], np.ndarray, int]:
                    if s.file is RegFile.ATTRIB})
     attrs0, consts0, _ = w.batches[0]
     # A typical value per attribute: the first vertex of the real inputs where there is one.
-    known = prepare(program, attrs0, consts0, None, "exact", None).attributes
+    known = prepare(program, attrs0, consts0, None, EXACT, None).attributes
     typical = {k: np.array([[0.5, -0.25, 0.75, 1.0]]) for k in used}
     for k, a in known.items():
         row = np.asarray(a[:1], dtype=np.float64)
@@ -451,7 +449,7 @@ def measure(w: Workload, vertices: int = 1 << 18, runs: int = 5, threads: int | 
         raise InputError(f"{w.name}: the program never writes "
                          + ", ".join(f"o[{o}]" for o in missing) + "; it writes "
                          + ", ".join(f"o[{o}]" for o in sorted(written)))
-    prepare(w.program, w.batches[0][0], w.batches[0][1], list(w.outputs), "exact",
+    prepare(w.program, w.batches[0][0], w.batches[0][1], list(w.outputs), EXACT,
             w.batches[0][2])
     # The accuracy runs compute what the picture reads as well as what was asked for; the
     # timed runs only what was asked for.
@@ -470,7 +468,8 @@ def measure(w: Workload, vertices: int = 1 << 18, runs: int = 5, threads: int | 
             refs[name] = (base, pictures.draw(base) if pictures is not None else None)
     allowed = []
     for a, c, n in w.batches:
-        bounds, _ = output_bounds(prepare(w.program, a, c, list(w.outputs), "spec", n))
+        bounds, _ = output_bounds(prepare(w.program, a, c, list(w.outputs), policies.default(),
+                                          n))
         allowed.append({OUTPUT_NAMES[o]: b for o, b in bounds.items()})
     timed_attrs = _tile(w.batches[0], vertices)
     consts = w.batches[0][1]
@@ -547,11 +546,11 @@ def _requirement(w: Workload, attrs: Mapping[int | str, Any], consts: np.ndarray
     wanted = [OUTPUT_INDEX[o] for o in w.outputs]
     live = live_masks(program, wanted)
     total = sum(len(i.dst.mask) for i in program.instructions)
-    c = Combination("simd", "compiled", "spec", 1)
+    c = Combination("simd", "compiled", policies.default(), 1)
     all_names = tuple(usage(program).outputs)
 
     def steps(outputs: Sequence[str]) -> int:
-        inputs = prepare(program, attrs, consts, list(outputs), "spec", n)
+        inputs = prepare(program, attrs, consts, list(outputs), policies.default(), n)
         return len(simd.compiled(inputs).ops)
 
     speedup = 1.0  # the same outputs: nothing to gain, and nothing to measure

@@ -2,12 +2,12 @@
 // with vpasm and marks the answer against float64; this file only shows the verdict.
 "use strict";
 
-function card(e) {
+function card(e, policies) {
   const source = el("textarea", {class: "answer", spellcheck: "false", wrap: "off",
     rows: "12", "aria-label": `your program for ${e.title}`});
   source.value = e.starter;
   const numerics = el("select", {class: "numerics"},
-    ...["spec", "fast", "exact"].map((n) => el("option", {value: n, text: n})));
+    ...policies.map((n) => el("option", {value: n, text: n})));
   const result = el("div", {class: "result", "aria-live": "polite"});
   const check = el("button", {type: "button", class: "check", text: "Check"});
   const solution = el("button", {type: "button", class: "solution", text: "Show a solution"});
@@ -95,7 +95,7 @@ async function main() {
     const only = decodeURIComponent(location.pathname.replace(/^\/exercises\/?/, ""));
     const list = only ? doc.exercises.filter((e) => e.id === only) : doc.exercises;
     if (only && !list.length) showStatus(`no exercise ${only}`, true);
-    $("exercises").replaceChildren(...list.map((e) => (e.kind === "choice" ? choiceCard(e) : card(e))));
+    $("exercises").replaceChildren(...list.map((e) => (e.kind === "choice" ? choiceCard(e) : card(e, doc.numerics))));
     if (only) $("exercises").append(el("p", {}, el("a", {href: "/exercises", text: "all exercises"})));
   } catch (err) {
     showStatus(err.message, true);

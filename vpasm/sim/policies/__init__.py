@@ -205,3 +205,9 @@ register(Policy(
     "rules (0*x=+0, +NaN, total order, LIT clamp); the ground truth",
     _F64, conditioning="cast", zero_rule=True, nan_bits=0x7FF8000000000000,
     rounding="nearest", gl=False))
+register(Policy(
+    "nv2a", "vpasm.sim.policies.nv2a",
+    "the Xbox's NV2A as measured on the machine: the 29-bit-window adder, MAD not fused, "
+    "raw bits in moves and compares, NaN 0x7FFFFFFF, the ILU's own results",
+    _F32, conditioning="raw", zero_rule=True, nan_bits=0x7FFFFFFF, rounding="nv2a",
+    gl=False, machine=True))

@@ -158,6 +158,16 @@ class Numerics(Arithmetic):
             return self.apply(op, *dot_operands(terms))
         return super().dot(terms)
 
+    def dp3(self, *operands: Any, out: Any = None) -> Any:
+        """The policy's own DP3 (a0, a1, a2, b0, b1, b2), where it states one."""
+        return self.apply("dp3", *operands, out=out)
+
+    def dp4(self, *operands: Any, out: Any = None) -> Any:
+        return self.apply("dp4", *operands, out=out)
+
+    def dph(self, *operands: Any, out: Any = None) -> Any:
+        return self.apply("dph", *operands, out=out)
+
     def min(self, a: Any, b: Any, out: Any = None) -> Any:
         return self.apply("min", a, b, out=out)
 

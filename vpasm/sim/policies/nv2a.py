@@ -40,13 +40,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-from . import fmath
-
-jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=False)
-_inline = fmath.always_inline
+from .. import fmath
+from .common import always_inline as _inline
+from .common import jit
 
 # --------------------------------------------------------------------------- bits
 
@@ -72,8 +70,9 @@ _SHIFTER_BITS = np.int64(0x4338000000000000)
 WINDOW_BITS = 28
 _ALIGN_LIMIT = np.int32(31)  # shifting a 29-bit aligned significand by 31 leaves nothing
 #: RCC's result magnitude range (measured: RCC(0) = 2^64, RCC(Inf) = 2^-64).
-RCC_LO = 2.0 ** -64
-RCC_HI = 2.0 ** 64
+RCC_LO = math.ldexp(1.0, -64)
+RCC_HI = math.ldexp(1.0, 64)
+_TWO128 = math.ldexp(1.0, 128)  # the first power of two past FLT_MAX
 #: LIT's power is clamped to [-128, the float32 below 128]: LIT(2, 128) and LIT(2, +Inf) are
 #: finite on the machine (0x7F7FF88A) while LIT(4, 64) = 2^128 is +Inf, so the upper clamp lies
 #: just below 128; LIT(0.5, -Inf) is +Inf, so the lower one is -128 itself.
@@ -476,7 +475,7 @@ def _exp_scale(f: np.float64, k: np.float64) -> np.int32:
     kc = 0.0 if kc != kc else kc  # (a NaN input: its result is replaced by the caller)
     v = f * _pow2(np.int64(kc))
     r = _finish(v)
-    return _PINF if v >= 2.0 ** 128 else r
+    return _PINF if v >= _TWO128 else r
 
 
 @jit
@@ -574,9 +573,43 @@ def lit(x: np.float32, y: np.float32, w: np.float32
     e = wc * fmath.log2_64(base)  # base 0: -Inf; base Inf: +Inf (wc is never 0 here)
     p = fmath.exp2_64(e)
     pb = _finish(p)
-    pb = _PINF if p >= 2.0 ** 128 else pb
+    pb = _PINF if p >= _TWO128 else pb
     pb = np.int32(0) if e < -126.0 else pb
     pb = _NAN if (_is_nan_bits(by) | _is_nan_bits(bw)) else pb
     pb = _ONE if (bw & _ABS) == 0 else pb
     lz = _float(pb) if on else np.float32(0.0)
     return np.float32(1.0), ly, lz, np.float32(1.0)
+
+
+# --------------------------------------------------------------------------- the policy's table
+# EXP, LOG and LIT above return all four components as the machine writes them; the
+# instructions' definitions (`vpasm.asm.semantics`) write the constant ones (1) themselves.
+
+@jit
+def exp_xyz(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
+    _inline()
+    x, y, z, _ = exp(t)
+    return x, y, z
+
+
+@jit
+def log_xyz(t: np.float32) -> tuple[np.float32, np.float32, np.float32]:
+    _inline()
+    x, y, z, _ = log(t)
+    return x, y, z
+
+
+@jit
+def lit_yz(x: np.float32, y: np.float32, w: np.float32) -> tuple[np.float32, np.float32]:
+    _inline()
+    _, ly, lz, _ = lit(x, y, w)
+    return ly, lz
+
+
+OPS = {
+    "condition": condition, "neg": neg, "add": add, "sub": sub, "mul": mul, "min": min,
+    "max": max, "slt": slt, "sge": sge, "abs": abs, "rcp": rcp, "rsq": rsq, "rcc": rcc,
+    "exp": exp_xyz, "log": log_xyz, "lit": lit_yz, "arl": arl,
+    # The machine's adder sums a dot product's terms, and MAD's product and addend, in one step.
+    "mad": mad, "dp3": dp3, "dp4": dp4, "dph": dph,
+}

@@ -171,3 +171,39 @@ def test_a_wrong_encoding_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
     lecture = dict(shipped())["lecture_lighting.vp"]
     report = check_emulator(lecture, n=32, seed=1)
     assert not report.ok and {d.register for d in report.beyond} == {"o[HPOS]"}
+
+
+@pytest.mark.parametrize(("src", "v8", "departure", "side"), [
+    # ARL writes A0 on the machine: the spec's c[3], not the emulator's c[1].
+    (prog("ARL A0.x, v[8].x;", "MOV o[TEX0], c[A0.x+1];"), [2.0, 0, 0, 1], "ARL", "spec"),
+    # 0 * Inf is +0 on the machine (its MUL's zero rule), as the spec says.
+    (prog("MUL o[TEX0], v[8], v[8].y;"), [INF, 0, 1, 1], "ZERO_TIMES", "spec"),
+    # MIN orders raw bits: +NaN (0x7FC00000) is above 1.0, so MIN(NaN, 1) = 1 -- the
+    # emulator's answer, not the spec's NaN.
+    (prog("MIN o[TEX0], v[8], v[8].y;"), [NAN, 1, 1, 1], "NAN_SELECT", "emulator"),
+    # SLT(1, +NaN) = 1 on the machine (1.0's bits are below +NaN's), the spec's answer.
+    (prog("SLT o[TEX0], v[8].y, v[8];"), [NAN, 1, 1, 1], "NAN_SELECT", "spec"),
+    # LOG(0.25).x = -2: the machine's exponent is signed.
+    (prog("LOG o[TEX0], v[8].x;"), [0.25, 0, 0, 1], "LOG_EXPONENT", "spec"),
+])
+def test_which_side_the_machine_takes(src: str, v8: list[float], departure: str,
+                                      side: str) -> None:
+    """Issue 23 item 5: at each departure of the emulator from the spec, the nv2a policy (the
+    machine as measured) says which of the two the hardware agrees with."""
+    p = vpasm.parse(src)
+    c = np.zeros((96, 4), np.float32)
+    c[1], c[3] = 1.0, 3.0
+    report = check_emulator(p, {8: np.array([v8], np.float32)}, c)
+    assert report.ok, report.beyond
+    assert set(report.machine_sides) == {departure}
+    assert set(report.machine_sides[departure]) == {side}, report.machine_sides
+
+
+@pytest.mark.parametrize(("name", "program"), shipped()[:6], ids=[n for n, _ in shipped()[:6]])
+def test_machine_sides_count_what_the_departures_decided(name: str, program: Program) -> None:
+    """With extreme inputs, every departure the comparison finds gets sides, and the sides
+    count exactly the components that departure decided."""
+    report = check_emulator(program, n=48, seed=11, extremes=True, name=name)
+    assert set(report.machine_sides) == set(report.departures)
+    for flag, count in report.departures.items():
+        assert sum(report.machine_sides[flag].values()) == count, flag

@@ -1,6 +1,7 @@
 """NV2A microcode on an emulator nobody here wrote: nv2a_vsh_cpu, the C emulator of the NV2A
 vertex engine that the ``nv2a-debug`` package builds and wraps, run as published, against
-``vpasm run --numerics spec``.
+``vpasm run --numerics spec``, and, at each departure, against the machine itself (``--numerics
+nv2a``, the NV2A as measured on an Xbox): which side the hardware takes.
 
 The emulator computes in the host's IEEE float32 (round to nearest, denormals kept), so it and
 the spec agree within the spec's error envelope (`tolerance.output_bounds`, the same model the
@@ -40,6 +41,9 @@ from .tolerance import INF, Bounded, BoundReads, Bounds
 #: The emulator is judged against the spec's reading (the default policy), which its departures
 #: are measured from.
 SPEC = policies.default()
+#: The policy that models the machine itself (nv2a), which says which side of a departure the
+#: hardware takes; None where none is registered.
+MACHINE = policies.machine()
 
 # ----------------------------------------------------------------------------- the emulator
 
@@ -316,6 +320,12 @@ class EmulatorReport:
     unbounded: int = 0
     departures: dict[str, int] = field(default_factory=dict)
     beyond: list[Disagreement] = field(default_factory=list)
+    #: Per departure class, which side the machine takes at the components it decides, as the
+    #: ``nv2a`` policy (the NV2A as measured on an Xbox) computes them: ``spec`` (the machine's
+    #: value is the spec's, or nearer it), ``emulator`` (the emulator's, or nearer), ``both``
+    #: (the two agree there) or ``neither`` (each as far, but neither equal). Empty where no
+    #: policy models the machine.
+    machine_sides: dict[str, dict[str, int]] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -327,8 +337,33 @@ class EmulatorReport:
             self.beyond)
 
 
+def _sides(report: EmulatorReport, marks: np.ndarray, spec: np.ndarray, emu: np.ndarray,
+           machine: np.ndarray) -> None:
+    """For each departure class, which side the machine's value (``machine``) is on at the
+    components the class decides: equal (NaN equal to NaN), else the nearer one."""
+    m64, s64, e64 = (np.asarray(x, dtype=np.float64) for x in (machine, spec, emu))
+
+    def distance(x: np.ndarray) -> np.ndarray:
+        with np.errstate(invalid="ignore"):
+            d = np.abs(x - m64)
+        d = np.where((x == m64) | (np.isnan(x) & np.isnan(m64)), 0.0, d)
+        return np.where(np.isnan(d), np.inf, d)  # a NaN on one side only: as far as it gets
+
+    ds, de = distance(s64), distance(e64)
+    for flag in Departure:
+        hit = ((marks & int(flag)) != 0) & ((marks & (int(flag) - 1)) == 0)
+        if not hit.any():
+            continue
+        sides = report.machine_sides.setdefault(flag.name, {})
+        for side, where in (("both", (ds == 0) & (de == 0)), ("spec", ds < de),
+                            ("emulator", de < ds), ("neither", (ds == de) & (ds > 0))):
+            count = int((hit & where).sum())
+            if count:
+                sides[side] = sides.get(side, 0) + count
+
+
 def _judge(report: EmulatorReport, register: str, spec: np.ndarray, emu: np.ndarray,
-           model: list[Marked]) -> None:
+           model: list[Marked], machine: np.ndarray | None = None) -> None:
     bound = np.stack([m.b.e for m in model], axis=1) * 2.0  # each side within e of exact
     exact = np.stack([m.b.v for m in model], axis=1)
     marks = np.stack([m.m for m in model], axis=1)
@@ -347,6 +382,8 @@ def _judge(report: EmulatorReport, register: str, spec: np.ndarray, emu: np.ndar
         first = hit & ((marks & (int(flag) - 1)) == 0)
         if first.any():
             report.departures[flag.name] = report.departures.get(flag.name, 0) + int(first.sum())
+    if machine is not None:
+        _sides(report, marks, spec, emu, machine)
     clean = marks == 0
     report.equal += int((same & clean).sum())
     report.unbounded += int((unbounded & ~same & ~beyond & clean).sum())
@@ -374,7 +411,9 @@ def check_emulator(program: Program, attributes: Mapping[int, np.ndarray] | None
     """Encode ``program`` (index attribute map, so every register encodes), run it on
     nv2a_vsh_cpu and under ``spec``, and judge every output component (every c[] component of
     a state program). Without ``attributes``, ``n`` vertices of random inputs
-    (`crosscheck.random_inputs`, with ``extremes`` one value in eight special)."""
+    (`crosscheck.random_inputs`, with ``extremes`` one value in eight special). Where a policy
+    models the machine (``nv2a``), the components a departure decides are also run under it,
+    and the report says which side the machine takes (``machine_sides``)."""
     mc = encode(program, pair=pair, attributes="index")
     if attributes is None:
         attributes, random_constants = random_inputs(program, n, seed, extremes)
@@ -396,10 +435,13 @@ def check_emulator(program: Program, attributes: Mapping[int, np.ndarray] | None
         reads = _MarkedReads(RunInputs(low, 1, {0: v0.reshape(1, 4)}, consts, (), SPEC),
                              state=True)
         Machine(low, Marks(1), reads).run()
+        hw = (run_state_program(program, consts, v0.tolist(), numerics=MACHINE)
+              if MACHINE is not None else None)
         for k in sorted({i.dst.index for i in program.instructions
                          if i.dst.file is RegFile.PARAM}):
             _judge(report, f"c[{k}]", ours[k:k + 1], theirs[k:k + 1],
-                   [reads.parameter(k, c) for c in range(4)])
+                   [reads.parameter(k, c) for c in range(4)],
+                   None if hw is None else hw[k:k + 1])
         return report
     written = sorted({i.dst.index for i in program.instructions
                       if i.dst.file is RegFile.OUTPUT} | {HPOS})
@@ -409,8 +451,10 @@ def check_emulator(program: Program, attributes: Mapping[int, np.ndarray] | None
     inputs = RunInputs(low, n, {k: a if a.shape[0] == n else np.broadcast_to(a, (n, 4))
                                 for k, a in attrs.items()}, consts, tuple(written), SPEC)
     m = Machine(low, Marks(n), _MarkedReads(inputs)).run()
+    hw = (run(program, attrs, consts, outputs=written, numerics=MACHINE,
+              n=None if attrs else n) if MACHINE is not None else None)
     for o in written:
         _judge(report, f"o[{OUTPUT_NAMES[o]}]", ours[OUTPUT_NAMES[o]], theirs[o],
-               list(m.outputs[o]))
+               list(m.outputs[o]), None if hw is None else hw[OUTPUT_NAMES[o]])
     return report
 

@@ -51,6 +51,19 @@ def as_program(program: ProgramLike) -> Program:
     return parse(program)
 
 
+def refuse_gl(numerics: object) -> None:
+    """An `InputError` if the gl backend cannot run policy ``numerics``: GLSL computes in
+    float32 with IEEE or the spec's rules, so what came back under another policy (float64,
+    the NV2A's own adder) would be float32 values labelled as that policy's."""
+    if isinstance(numerics, str) and numerics in policies.names() and \
+            not policies.get(numerics).gl:
+        p = policies.get(numerics)
+        why = "float64" if p.dtype == np.float64 else p.description.split(":")[0]
+        raise InputError(f"the gl backend computes in float32, so it cannot run numerics "
+                         f"{numerics!r} ({why}); use {' or '.join(policies.gl_names())} on "
+                         f"gl, or {numerics} on simd or reference")
+
+
 def policy_of(numerics: object) -> nm.Numerics:
     """The numerics policy named ``numerics`` (None: the default one); an `InputError` naming
     the choices."""
@@ -395,12 +408,8 @@ def run(program: ProgramLike, attributes: Mapping[int | str, Any] | None = None,
     if not isinstance(backend, str) or backend not in BACKEND_NAMES:
         raise InputError(f"unknown backend {backend!r}; choose one of "
                          + ", ".join(BACKEND_NAMES))
-    if backend == "gl" and numerics in policies.names() and not policies.get(numerics).gl:
-        # GLSL computes in float32 with the spec's semantics: what came back would be float32
-        # values labelled as this policy's.
-        raise InputError(f"the gl backend cannot run numerics {numerics!r}; use one of "
-                         f"{', '.join(policies.gl_names())} on gl, or {numerics} on simd or "
-                         "reference")
+    if backend == "gl":
+        refuse_gl(numerics)
     out = options.pop("out", None)  # outputs without an array come back in new ones
     check_options(backend, options)
     inputs = prepare(program, attributes, constants, outputs, numerics, n, options)

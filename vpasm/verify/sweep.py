@@ -29,7 +29,7 @@ from typing import Any, Final
 
 from ..asm.errors import InputError, VPError
 from ..scene.files import SCENES, Scene, load_scene, scene_from_dict
-from ..sim import policies
+from ..sim.runtime import refuse_gl
 from ..sim.stream import dask_cluster
 from .lighting import WorstVertex, validate_lighting
 
@@ -315,11 +315,8 @@ def sweep(points: Iterable[SweepPoint], backend: str = "simd", numerics: str | N
     todo = list(points)
     if jobs is not None and jobs < 1:
         raise InputError(f"jobs: {jobs}: a sweep needs 1 or more processes")
-    if backend == "gl" and numerics is not None and numerics not in policies.gl_names():
-        # vpasm.run's rule, said once for the sweep rather than once in every row.
-        raise InputError(f"the gl backend cannot run numerics {numerics!r}; use one of "
-                         f"{', '.join(policies.gl_names())} on gl, or {numerics} on simd or "
-                         "reference")
+    if backend == "gl":
+        refuse_gl(numerics)  # vpasm.run's rule, said once for the sweep, not in every row
     runnable = [p for p in todo if p.scene is not None]
     if dask is not None and runnable:
         done = iter(_dask(runnable, backend, numerics, dask, jobs, timeout))

@@ -284,3 +284,27 @@ def lit_base(y: Any) -> Any:
     """LIT's base: y < 0 (not -0) -> +0, then |y| (LOG works on the absolute value)."""
     always_inline()
     return abs(like(y, 0.0) if y < 0 else y)
+
+
+def lit_of(lit_y: Any, lit_base: Any, lit_general: Any, lit_round: Any) -> Any:
+    """LIT (§2.14.1.10.17) from a policy's four parts, the structure every policy whose power
+    is the spec's shares: destination.y = ``lit_y(x)``, and where it is positive
+    destination.z = the power of ``lit_base(y)``: an integer power of magnitude up to
+    INT_POWER_MAX (after the clamp) multiplied out by `int_power` and rounded by
+    ``lit_round``, any other by ``lit_general`` (which clamps it itself); 0 elsewhere. The
+    same parts let a kernel write a constant power out inline (`vpasm.sim.backends.fused`)."""
+
+    @jit
+    def lit_power(y: Any, w: Any) -> Any:
+        always_inline()
+        wc = lit_clamp(w)
+        return lit_round(int_power(y, int(wc))) if small_integer(wc) else lit_general(y, w)
+
+    @jit
+    def lit(x: Any, y: Any, w: Any) -> Any:
+        always_inline()
+        ly = lit_y(x)
+        zero = like(ly, 0.0)
+        return ly, (lit_power(lit_base(y), w) if ly > zero else zero)
+
+    return lit

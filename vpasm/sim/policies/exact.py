@@ -19,10 +19,10 @@ from .common import (
     arl,
     canon,
     identity,
-    int_power,
     jit,
     lit_base,
     lit_clamp,
+    lit_of,
     lit_y,
     log_parts,
     negate,
@@ -32,7 +32,6 @@ from .common import (
     rtl_min,
     rtl_sge,
     rtl_slt,
-    small_integer,
 )
 from .constants import D0, EXACT_FRAC_MAX, NAN64
 
@@ -112,19 +111,7 @@ def lit_general(y: np.float64, w: np.float64) -> np.float64:
     return canon(fmath.pow_64_zero_rule(y, lit_clamp(w)))
 
 
-@jit
-def lit_power(y: np.float64, w: np.float64) -> np.float64:
-    always_inline()
-    wc = lit_clamp(w)
-    return canon(int_power(y, int(wc))) if small_integer(wc) else lit_general(y, w)
-
-
-@jit
-def lit(x: np.float64, y: np.float64, w: np.float64) -> tuple[np.float64, np.float64]:
-    always_inline()
-    ly = lit_y_canon(x)
-    return ly, (lit_power(lit_base(y), w) if ly > D0 else D0)
-
+lit = lit_of(lit_y_canon, lit_base, lit_general, canon)
 
 OPS = {
     "condition": identity, "neg": negate, "add": add, "sub": sub, "mul": mul,

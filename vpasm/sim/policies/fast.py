@@ -21,15 +21,14 @@ from .common import (
     f32_bits,
     f32_from_bits,
     identity,
-    int_power,
     jit,
     lit_base,
     lit_clamp,
+    lit_of,
     lit_y,
     log_parts,
     negate,
     rcc_clamp,
-    small_integer,
 )
 from .constants import F0, F_INF
 
@@ -140,20 +139,8 @@ def lit_general(y: np.float32, w: np.float32) -> np.float32:
     return fmath.pow_32(y, lit_clamp(w))
 
 
-@jit
-def lit_power(y: np.float32, w: np.float32) -> np.float32:
-    always_inline()
-    wc = lit_clamp(w)
-    return int_power(y, int(wc)) if small_integer(wc) else lit_general(y, w)
-
-
-@jit
-def lit(x: np.float32, y: np.float32, w: np.float32) -> tuple[np.float32, np.float32]:
-    """The clamps, then x > 0 ? |y|^w : 0, with y^0 = 1 for every y."""
-    always_inline()
-    ly = lit_y(x)
-    return ly, (lit_power(lit_base(y), w) if ly > F0 else F0)
-
+#: The clamps, then x > 0 ? |y|^w : 0, with y^0 = 1 for every y.
+lit = lit_of(lit_y, lit_base, lit_general, identity)
 
 OPS = {
     "condition": identity, "neg": negate, "add": add, "sub": sub, "mul": mul,

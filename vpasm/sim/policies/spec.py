@@ -37,10 +37,10 @@ from .common import (
     f32_bits,
     f32_from_bits,
     ftz32,
-    int_power,
     jit,
     lit_base,
     lit_clamp,
+    lit_of,
     lit_y,
     log_parts,
     negate,
@@ -51,7 +51,6 @@ from .common import (
     rtl_sge,
     rtl_slt,
     rz_finish,
-    small_integer,
 )
 from .constants import F0, F_INF, NAN32
 
@@ -167,21 +166,9 @@ def lit_general(y: np.float64, w: np.float32) -> np.float32:
     return round_nearest(fmath.pow_64_zero_rule(y, np.float64(lit_clamp(w))))
 
 
-@jit
-def lit_power(y: np.float64, w: np.float32) -> np.float32:
-    always_inline()
-    wc = lit_clamp(w)
-    return round_nearest(int_power(y, int(wc))) if small_integer(wc) else lit_general(y, w)
-
-
-@jit
-def lit(x: np.float32, y: np.float32, w: np.float32) -> tuple[np.float32, np.float32]:
-    """The RTL's clamps, then destination.z = x > 0 ? |y|^w : 0 in float64, rounded to the
-    nearest float32 (overflow +Inf, a denormal +0); a NaN x gives destination.z = 0."""
-    always_inline()
-    ly = lit_y_canon(x)
-    return ly, (lit_power(lit_base64(y), w) if ly > F0 else F0)
-
+#: The RTL's clamps, then destination.z = x > 0 ? |y|^w : 0 in float64, rounded to the nearest
+#: float32 (overflow +Inf, a denormal +0); a NaN x gives destination.z = 0.
+lit = lit_of(lit_y_canon, lit_base64, lit_general, round_nearest)
 
 OPS = {
     "condition": ftz32, "neg": negate, "add": add, "sub": sub, "mul": mul,

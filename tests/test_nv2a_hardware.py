@@ -19,12 +19,14 @@ from __future__ import annotations
 import math
 import struct
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from vpasm import InputError
 from vpasm.sim import nv2a_arith as na
 from vpasm.sim.numerics import NAMES
 from vpasm.verify import hardware as hw
@@ -122,17 +124,18 @@ def test_harness_runs_every_policy() -> None:
     assert window.outcome == "miss" and window.got == 0x3F7FFFFE
 
 
-def test_load_errors(tmp_path: object) -> None:
-    from pathlib import Path
-
-    from vpasm import InputError
-
-    folder = Path(str(tmp_path))
+def test_load_errors(tmp_path: Path) -> None:
+    """A missing file, a file that is not JSON and a vector that is not one are InputErrors
+    that name the file."""
     with pytest.raises(InputError, match="cannot read"):
-        hw.load(folder)
-    (folder / "nv2a_machine.json").write_text('{"vectors": [{"id": 1}]}')
-    with pytest.raises(InputError, match="not a hardware vector"):
-        hw.load(folder, files=["nv2a_machine.json"])
+        hw.load(tmp_path)
+    bad = tmp_path / "nv2a_machine.json"
+    bad.write_text("{")
+    with pytest.raises(InputError, match=r"nv2a_machine\.json:1: not JSON"):
+        hw.load(tmp_path, files=[bad.name])
+    bad.write_text('{"vectors": [{"id": 1}]}')
+    with pytest.raises(InputError, match=r"nv2a_machine\.json vector 0: not a hardware vector"):
+        hw.load(tmp_path, files=[bad.name])
 
 
 # ----------------------------------------------------------------------------- named facts

@@ -133,6 +133,9 @@ def test_load_errors(tmp_path: Path) -> None:
     bad.write_text("{")
     with pytest.raises(InputError, match=r"nv2a_machine\.json:1: not JSON"):
         hw.load(tmp_path, files=[bad.name])
+    bad.write_text("[]")
+    with pytest.raises(InputError, match="no list of vectors"):
+        hw.load(tmp_path, files=[bad.name])
     bad.write_text('{"vectors": [{"id": 1}]}')
     with pytest.raises(InputError, match=r"nv2a_machine\.json vector 0: not a hardware vector"):
         hw.load(tmp_path, files=[bad.name])

@@ -123,7 +123,10 @@ def load(folder: Path | str | None = None, files: Iterable[str] = VECTOR_FILES
                              "they are in a vpasm checkout's spec/conformance/") from None
         except json.JSONDecodeError as exc:
             raise InputError(f"{path}:{exc.lineno}: not JSON ({exc.msg})") from None
-        out.extend(_vector(v, f"{path} vector {i}") for i, v in enumerate(doc["vectors"]))
+        vectors = doc.get("vectors") if isinstance(doc, dict) else None
+        if not isinstance(vectors, list):
+            raise InputError(f"{path}: no list of vectors (a 'vectors' key)")
+        out.extend(_vector(v, f"{path} vector {i}") for i, v in enumerate(vectors))
     return out
 
 

@@ -27,6 +27,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vpasm import InputError
+from vpasm.sim import policies
 from vpasm.sim.numerics import NAMES
 from vpasm.sim.policies import nv2a as na
 from vpasm.verify import hardware as hw
@@ -312,3 +313,28 @@ def test_summary_lists_every_policy_and_the_model() -> None:
     rows = [line.split("  ")[0] for line in text.splitlines()]
     for name in (*NAMES, hw.MODEL):
         assert rows.count(name) == 2, name
+
+
+#: One vector of each op, for the compiled tier (a kernel per program costs a compile).
+_ONE_PER_OP = list({v.op: v for v in VECTORS}.values())
+
+
+@pytest.mark.parametrize(("backend", "options", "vectors"), [
+    ("reference", {}, VECTORS),
+    ("simd", {"jit": "never"}, VECTORS),
+    ("simd", {"jit": "always"}, _ONE_PER_OP),
+], ids=["reference", "numpy-plan", "compiled"])
+def test_the_nv2a_policy_is_the_model_on_every_tier(backend: str, options: dict[str, object],
+                                                    vectors: list[hw.Vector]) -> None:
+    """Issue 23: ``vpasm.run(..., numerics="nv2a")`` computes the model's bits on every
+    tier, every hardware record and rounding probe (so it is bit-exact wherever the model is,
+    and the policy adds nothing of its own)."""
+    name = policies.machine()
+    assert name is not None
+    differ = []
+    for v in vectors:
+        got, want = hw.run_vector(v, name, backend=backend, **options), hw.model_vector(v)
+        for i, pinned in enumerate(v.expect):
+            if pinned is not None and got[i] != want[i]:
+                differ.append(f"{v.id}.{COMPONENTS[i]}: 0x{got[i]:08X} != 0x{want[i]:08X}")
+    assert not differ, differ[:10]

@@ -34,10 +34,12 @@ STATE = "!!VSP1.0\nMOV c[0], v[0];\nEND\n"
     lambda: vpasm.look_at((0, 0, 3), None, (0, 1, 0)),
     lambda: vpasm.ortho(-1, 1, -1, 1, True, 10),
     lambda: vpasm.track_matrix([["a"] * 4] * 96, 0, np.eye(4)),
+    lambda: nv2a.lower(None),
+    lambda: nv2a.to_vsh(None),
 ], ids=["decode-version", "decode-attributes", "read-surrogate", "read-hex-surrogate",
         "read-bin-None", "read-bin-list", "write-None", "format_for-None",
         "perspective-None", "perspective-str", "look_at-str", "look_at-None", "ortho-bool",
-        "track_matrix-strings"])
+        "track_matrix-strings", "lower-None", "to_vsh-None"])
 def test_hardening2_item04_reported_calls_raise_vperror(call: Callable[[], Any]) -> None:
     with pytest.raises(vpasm.VPError) as info:
         call()

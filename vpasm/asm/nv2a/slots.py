@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 from ..analysis import needed_slots
+from ..errors import InputError
 from ..ir import Instruction, Program, RegFile, SrcReg
 from .layout import ILU_OPS, ILU_PORT, MAC_OPS, MAC_PORTS
 
@@ -41,6 +42,8 @@ def lower(program: Program) -> Program:
     ``SUB d, a, b`` is ``ADD d, a, -b`` (the spec defines SUB as that sum) and ``ABS d, a`` is
     ``MAX d, a, -a`` (``a >= -a ? a : -a`` is ``a >= 0 ? a : -a`` for every float32 a, -0 and
     NaN included, so the bits are the same)."""
+    if not isinstance(program, Program):
+        raise InputError(f"lower takes a Program, not {type(program).__name__}")
     out = []
     changed = False
     for ins in program.instructions:

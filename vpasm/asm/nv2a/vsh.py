@@ -4,6 +4,7 @@ by their hardware numbers, so that nv2a-vsh, which maps nothing, assembles the s
 
 from __future__ import annotations
 
+from ..errors import InputError
 from ..ir import DstReg, Instruction, RegFile, SrcReg
 from ..isa import OUTPUT_NAMES
 from .encode import Microcode
@@ -56,5 +57,8 @@ def instruction_text(ins: Instruction, attributes: str) -> str:
 
 def to_vsh(mc: Microcode) -> str:
     """nv2a-vsh source for ``mc``'s slots, one line each."""
+    if not isinstance(mc, Microcode):
+        raise InputError(f"to_vsh takes a Microcode (vpasm.asm.nv2a.encode), not "
+                         f"{type(mc).__name__}")
     return "".join(" + ".join(instruction_text(i, mc.attributes) for i in s.instructions) + "\n"
                    for s in mc.slots)

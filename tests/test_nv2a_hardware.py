@@ -2,7 +2,7 @@
 rounding probe of spec/conformance/nv2a_*.json, and the adder rule against an exact-rational
 oracle written here.
 
-Every record judged ``exact`` must come out bit for bit; the machine's approximations (EXP's
+Every record judged ``bits`` must come out bit for bit; the machine's approximations (EXP's
 and LIT's power, and nv2a_vsh_cpu's unverified LOG/LIT records) bit for bit too, except the
 ones listed in NOT_BIT_EXACT, which must stay within their tolerance (spec/DEVIATIONS.md, "The
 nv2a model", says why each is listed). The list is strict: a record that becomes bit-exact
@@ -97,7 +97,7 @@ def test_vectors_cover_every_record() -> None:
     by_key = {(v.id, c): v for v in VECTORS for c in v.check}
     for key in NOT_BIT_EXACT:
         assert key in by_key, key
-        assert by_key[key].check[key[1]] != "exact", key
+        assert by_key[key].check[key[1]] != "bits", key
 
 
 def test_model_report() -> None:

@@ -13,9 +13,9 @@ the spec's vectors leaves them to ``tests/test_nv2a_hardware.py``):
   ``test/exceptional_values/test_exceptional_values.cpp``: operands a, b, c in c[0], c[1],
   c[2] (hardware constants 96..98), the attribute programs with A, B, C in v[1], v[2], v[3],
   the fog chain on P in c[0] or v[0], ARL reading marker constants. Each pinned component
-  says how it is judged: ``exact`` (the bits), ``approximate`` (nv2a_vsh_cpu's
+  says how it is judged: ``bits`` (bit for bit), ``approximate`` (nv2a_vsh_cpu's
   kApproximateOutputs: a finite normal result of the machine's sign within a relative
-  tolerance, anything else exact) or ``unverified`` (nv2a_vsh_cpu's
+  tolerance, anything else bit for bit) or ``unverified`` (nv2a_vsh_cpu's
   kUnverifiedApproximations, judged here like ``approximate`` with the tolerance named).
 * ``nv2a_rounding.json``: the hardware-checked probes of abaire/nxdk_low_level_nv2a_tests'
   ``src/vsh_tests/test_vsh_rounding_{add,mul,mad,dot,dst}.cpp``, transcribed below (label,
@@ -36,9 +36,9 @@ from typing import Any
 HERE = Path(__file__).resolve().parent
 RECORDS = Path("shared") / "reference" / "nv2a-hardware" / "expectations.json"
 FORMAT = ("tokens: '0x' + 8 hex digits = float32 bits, null = not pinned; kind 'hardware': "
-          "only the nv2a policy is pinned (the machine's bits); check per component: exact, "
+          "only the nv2a policy is pinned (the machine's bits); check per component: bits, "
           "approximate or unverified (a finite normal result of the machine's sign within the "
-          "relative tolerance, anything else exact); see make_nv2a_vectors.py")
+          "relative tolerance, anything else bit for bit); see make_nv2a_vectors.py")
 VSH_CPU = {"repo": "abaire/nv2a_vsh_cpu", "file": "test/exceptional_values/expectations.json",
            "revision": "5749648c6d01efe5ffcd7cdd6d1ee8f1bd13a22d",
            "mapping": "test/exceptional_values/test_exceptional_values.cpp at "
@@ -141,7 +141,7 @@ def check_of(op: str, case: str, component: str) -> tuple[str, float | None]:
         return "unverified", UNVERIFIED_TOLERANCE.get(op, DEFAULT_TOLERANCE)
     if (op, component) in APPROXIMATE:
         return "approximate", APPROXIMATE[(op, component)]
-    return "exact", None
+    return "bits", None
 
 
 def expected_bits(op: str, hw: str) -> int:
@@ -241,7 +241,7 @@ DOT = [("(a, RN(a * b)) . (b, -1), +0.75 ulp", (0x3F800800, 0x3F801401, 0, 0),
 def probe(op: str, label: str, file: str, rev: str, program: list[str],
           constants: dict[str, list[str]], row: list[str | None], opcodes: list[str]
           ) -> dict[str, Any]:
-    checks = {COMPONENTS[i]: "exact" for i, t in enumerate(row) if t is not None}
+    checks = {COMPONENTS[i]: "bits" for i, t in enumerate(row) if t is not None}
     return {"id": f"nv2a_rounding.{op.lower()}.{slug(label)}", "kind": "hardware",
             "opcodes": opcodes, "cite": f"{TESTS_REPO} {file}",
             "why": f"{op} [{label}] as measured on an Xbox (the rounding probes)",

@@ -5,7 +5,7 @@ exceptional-value expectations, measured on an Xbox) and ``spec/conformance/nv2a
 (the rounding probes of nxdk_low_level_nv2a_tests), written by
 ``spec/conformance/make_nv2a_vectors.py``. Each vector is a small VP1.x program with its inputs
 and the machine's bits for the components it pins; each pinned component is a record, judged
-``exact`` (the bits), or for the machine's approximations (EXP's and LIT's power, nv2a_vsh_cpu's
+``bits`` (bit for bit), or for the machine's approximations (EXP's and LIT's power, nv2a_vsh_cpu's
 unverified LOG, RSQ and LIT-overflow records) within a relative tolerance where both results
 are finite normal numbers of one sign.
 
@@ -38,7 +38,7 @@ from ..sim.policies import nv2a as na
 
 VECTOR_FILES = ("nv2a_machine.json", "nv2a_rounding.json")
 COMPONENTS = "xyzw"
-OUTCOMES = ("exact", "tolerance", "miss")
+OUTCOMES = ("bit-exact", "tolerance", "miss")
 #: The name a report gives the direct evaluation on the model.
 MODEL = "nv2a model"
 
@@ -142,12 +142,12 @@ def _value(bits: int) -> float:
 
 
 def judge(got: int, want: int, check: str, tolerance: float | None) -> str:
-    """``exact`` when the bits agree; ``tolerance`` when the component is an approximation and
+    """``bit-exact`` when the bits agree; ``tolerance`` when the component is an approximation and
     both are finite normal numbers of one sign within the relative tolerance (nv2a_vsh_cpu's
     rule); otherwise ``miss``."""
     if got == want:
-        return "exact"
-    if check != "exact" and tolerance is not None and _finite_normal(got) \
+        return "bit-exact"
+    if check != "bits" and tolerance is not None and _finite_normal(got) \
             and _finite_normal(want) and not (got ^ want) & 0x80000000:
         g, w = _value(got), _value(want)
         if abs((g - w) / w) <= tolerance:
@@ -343,13 +343,13 @@ class HardwareReport:
         return Counter(r.outcome for r in self.results
                        if op_class is None or r.op_class == op_class)
 
-    def share(self, outcome: str = "exact", op_class: str | None = None,
+    def share(self, outcome: str = "bit-exact", op_class: str | None = None,
               within_tolerance: bool = False) -> float:
         """The share of records with ``outcome`` (``within_tolerance``: exact or within
         tolerance)."""
         c = self.counts(op_class)
         total = sum(c.values())
-        hits = c["exact"] + c["tolerance"] if within_tolerance else c[outcome]
+        hits = c["bit-exact"] + c["tolerance"] if within_tolerance else c[outcome]
         return hits / total if total else 0.0
 
     @property
@@ -372,7 +372,7 @@ def evaluate(vectors: Sequence[Vector], name: str,
             if want is None:
                 continue
             comp = COMPONENTS[i]
-            check = v.check.get(comp, "exact")
+            check = v.check.get(comp, "bits")
             outcome = judge(got[i], want, check, v.tolerance.get(comp))
             rep.results.append(Result(v.id, v.op_class, comp, check, want, got[i], outcome,
                                       f"{v.op} [{v.case}].{comp}"))

@@ -176,3 +176,13 @@ def test_fmt_to_keeps_comments_and_reports(tmp_path: Path,
     bad.write_text("!!VP1.1\nABS R0, v[0];\nMOV o[HPOS], R0;\nEND\n")
     assert main(["fmt", "--to", "d3d", str(bad)]) == 2
     assert "cannot write it as d3d: ABS has no Direct3D" in capsys.readouterr().err
+
+
+def test_fmt_keeps_a_pragma_where_it_was(capsys: pytest.CaptureFixture[str],
+                                         tmp_path: Path) -> None:
+    src = tmp_path / "p.xvs"
+    src.write_text("xvs.1.1\nmov oPos, v0\n#pragma screenspace\nmov oD0, v0\n")
+    assert main(["fmt", str(src)]) == 0
+    assert capsys.readouterr().out == src.read_text()
+    assert main(["fmt", "--to", "nv2a-vsh", str(src)]) == 0
+    assert "#pragma screenspace (line 3) has no nv2a-vsh form" in capsys.readouterr().err

@@ -26,11 +26,12 @@ def format_as(program: Program, to: str, comments: bool = True) -> tuple[str, li
     application, e.g. the constants a VP1.x text cannot set)."""
     if to not in TARGETS:
         raise InputError(f"unknown target {to!r}; fmt writes " + ", ".join(TARGETS))
-    if to == "vp":
-        return _vp(program, comments)
     if to == "d3d":
         return _d3d(program, comments), []
-    return _vsh(program, comments)
+    text, notes = _vp(program, comments) if to == "vp" else _vsh(program, comments)
+    notes += [f"#pragma {words} (line {at}) has no {to} form: it is left out"
+              for at, words in pragmas(program)]
+    return text, notes
 
 
 def _defines_notes(program: Program, what: str) -> list[str]:
@@ -155,7 +156,20 @@ def _d3d(program: Program, comments: bool) -> str:
     items += [(f"def c{i}, {', '.join(repr(float(v)) for v in values)}", at + 0.5)
               for i, values in program.defines]
     items += [(line(i), i.span.line) for i in program.instructions]
+    # The IR has no pragmas; a Direct3D source's own are put back where they were.
+    for at, words in pragmas(program):
+        k = next((n for n, (_, ln) in enumerate(items) if n and ln > at), len(items))
+        items.insert(k, (f"#pragma {words}", at))
     return "\n".join(_place(items, program.comments if comments else (), ";")) + "\n"
+
+
+def pragmas(program: Program) -> list[tuple[int, str]]:
+    """The ``#pragma`` lines of a Direct3D program's source: (line, words)."""
+    if program.dialect not in (VS10, VS11, XVS, XVSS) or "pragma" not in program.source:
+        return []
+    from .d3d import _take_pragmas
+
+    return _take_pragmas(program.source)[1]
 
 
 def _header_line(program: Program) -> int:

@@ -2,12 +2,15 @@
 // with vpasm and marks the answer against float64; this file only shows the verdict.
 "use strict";
 
+// The policies the server offers (/api/defaults), filled in by main().
+let POLICIES = [];
+
 function card(e) {
   const source = el("textarea", {class: "answer", spellcheck: "false", wrap: "off",
     rows: "12", "aria-label": `your program for ${e.title}`});
   source.value = e.starter;
   const numerics = el("select", {class: "numerics"},
-    ...["spec", "fast", "exact"].map((n) => el("option", {value: n, text: n})));
+    ...POLICIES.map((n) => el("option", {value: n, text: n})));
   const result = el("div", {class: "result", "aria-live": "polite"});
   const check = el("button", {type: "button", class: "check", text: "Check"});
   const solution = el("button", {type: "button", class: "solution", text: "Show a solution"});
@@ -91,7 +94,8 @@ function choiceCard(e) {
 
 async function main() {
   try {
-    const doc = await api("/api/exercises");
+    const [doc, defaults] = await Promise.all([api("/api/exercises"), api("/api/defaults")]);
+    POLICIES = defaults.numerics;
     const only = decodeURIComponent(location.pathname.replace(/^\/exercises\/?/, ""));
     const list = only ? doc.exercises.filter((e) => e.id === only) : doc.exercises;
     if (only && !list.length) showStatus(`no exercise ${only}`, true);

@@ -261,10 +261,8 @@ CHOICES: Final[dict[str, ChoiceExercise]] = {e.id: e for e in (
 
 
 def listing() -> dict[str, Any]:
-    """The exercises, and the numerics policies a card offers (the registry's)."""
     return {"exercises": [*(e.as_json() for e in EXERCISES.values()),
-                          *(e.as_json() for e in CHOICES.values())],
-            "numerics": list(NUMERICS)}
+                          *(e.as_json() for e in CHOICES.values())]}
 
 
 def choice_pictures(exercise_id: str) -> dict[str, Any]:

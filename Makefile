@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test bench fuzz accuracy lint system-deps clean
+.PHONY: run test bench load fuzz accuracy lint system-deps clean
 
 run: $(STAMP) system-deps
 	$(PY) -m vpasm.cli.mainjob
@@ -22,6 +22,13 @@ bench: $(STAMP) system-deps
 	$(PY) tests/bench/interleaved.py
 	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds tests/bench/bench_serve.py
 	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds --benchmark-sort=name tests/bench/bench_check.py
+
+# A class on one server (tests/bench/load.py): vpasm serve under 30 clients rendering at depth
+# 6-7 and 10 students on the cheap routes for 20 s, then 20 abandoned heavy renders; per route
+# p50/p95/p99, errors, throughput and the server's peak RSS. LOAD_ARGS="--renderers 60 ..."
+LOAD_ARGS ?=
+load: $(STAMP) system-deps
+	$(PY) tests/bench/load.py $(LOAD_ARGS)
 
 # The assembler's fuzz targets (tests/test_fuzz.py) for FUZZ_EXAMPLES inputs in all, with
 # hypothesis' count of the inputs each target ran (about half an hour for the million).

@@ -457,3 +457,16 @@ def test_a_bad_token_or_worker_count_is_an_error_naming_the_option() -> None:
         serve_app.serve(token="short", announce=lambda _: None)
     with pytest.raises(vpasm.InputError, match="--workers 0"):
         serve_app.serve(workers=0, announce=lambda _: None)
+
+
+def test_the_commands_class_server_options() -> None:
+    from vpasm.cli.main import build_parser
+
+    args = build_parser().parse_args(["serve", "--host", "0.0.0.0", "--allow-host", "lab-pc",
+                                      "--allow-host", "lab-pc.example.edu", "--token",
+                                      "--workers", "2", "--time-limit", "30"])
+    assert (args.allow_host, args.token, args.workers, args.time_limit) == \
+        (["lab-pc", "lab-pc.example.edu"], "", 2, 30.0)
+    plain = build_parser().parse_args(["serve"])
+    assert (plain.allow_host, plain.token, plain.workers, plain.time_limit) == \
+        ([], None, None, None)

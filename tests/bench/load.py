@@ -4,10 +4,10 @@ Starts ``vpasm serve --port 0`` in a process of its own (or asks ``--url``), the
 phases, each bounded in time:
 
 ``crowd``     ``--renderers`` clients render continuously (the lecture program at depth 6 and 7,
-              both views; one render in ``--heavy-every`` runs a 128-instruction program
-              instead) while ``--students`` clients mix every
-              route (check, format, defaults, programs, exercises, an exercise, pick, a small
-              render) with a pause between requests, as students at the page do.
+              both views, and one request in five a pick; one render in ``--heavy-every`` runs
+              a 128-instruction program instead) while ``--students`` clients ask the cheap
+              routes (check, format, defaults, programs, exercises, an exercise) with a pause
+              between requests, as students typing at the page do. Every route is asked.
 ``abandoned`` ``--abandoned`` clients each send the heaviest render (128 instructions, depth 7,
               1024 px, difference view) and hang up at once; then one check, timed.
 ``after``     one check and one render once more, timed.
@@ -187,10 +187,17 @@ def timed(stats: Stats, client: Client, route: str, method: str, path: str,
 
 
 def renderer(host: str, port: int, index: int, stop: float, stats: Stats,
-             heavy_every: int) -> None:
+             heavy_every: int, depths: tuple[int, ...], think: float) -> None:
     client, rng = Client(host, port, index), random.Random(index)
     while time.monotonic() < stop:
-        depth = rng.choice((6, 7))
+        if think:
+            time.sleep(rng.uniform(0, 2 * think))
+        depth = rng.choice(depths)
+        if rng.random() < 0.2:
+            timed(stats, client, f"pick d{depth}", "POST", "/api/pick",
+                  {"source": LECTURE, "depth": depth, "x": rng.uniform(150, 350),
+                   "y": rng.uniform(150, 350)})
+            continue
         heavy = heavy_every > 0 and rng.randrange(heavy_every) == 0
         body = {"source": HEAVY if heavy else LECTURE, "depth": depth,
                 "view": rng.choice(("color", "difference")),
@@ -205,25 +212,19 @@ def student(host: str, port: int, index: int, stop: float, stats: Stats) -> None
              "MUL R2, R0.zxyw, R1.yzxw;\nMAD o[TEX2].xyz, R0.yzxw, R1.zxyw, -R2;\nEND")
     while time.monotonic() < stop:
         r = rng.random()
-        if r < 0.45:
+        if r < 0.5:
             timed(stats, client, "check", "POST", "/api/check",
                   {"source": rng.choice((LECTURE, BROKEN))})
-        elif r < 0.55:
+        elif r < 0.6:
             timed(stats, client, "format", "POST", "/api/format", {"source": LECTURE})
-        elif r < 0.60:
+        elif r < 0.7:
             timed(stats, client, "defaults", "GET", "/api/defaults")
-        elif r < 0.65:
+        elif r < 0.8:
             timed(stats, client, "programs", "GET", "/api/programs")
-        elif r < 0.70:
+        elif r < 0.9:
             timed(stats, client, "exercises", "GET", "/api/exercises")
-        elif r < 0.80:
-            timed(stats, client, "exercise", "POST", "/api/exercises/cross", {"source": cross})
-        elif r < 0.90:
-            timed(stats, client, "pick", "POST", "/api/pick",
-                  {"source": LECTURE, "x": rng.uniform(150, 350), "y": rng.uniform(150, 350)})
         else:
-            timed(stats, client, "render d5", "POST", "/api/render",
-                  {"source": LECTURE, "terms": {"n_s": float(rng.randint(5, 40))}})
+            timed(stats, client, "exercise", "POST", "/api/exercises/cross", {"source": cross})
         time.sleep(rng.uniform(0.05, 0.3))
     client.close()
 
@@ -238,10 +239,10 @@ def abandon(host: str, port: int, index: int) -> None:
 
 
 def crowd(server: Server, renderers: int, students: int, seconds: float,
-          heavy_every: int) -> dict[str, Any]:
+          heavy_every: int, depths: tuple[int, ...], think: float) -> dict[str, Any]:
     stats, stop = Stats(), time.monotonic() + seconds
     threads = [threading.Thread(target=renderer, args=(server.host, server.port, k, stop, stats,
-                                                       heavy_every))
+                                                       heavy_every, depths, think))
                for k in range(renderers)]
     threads += [threading.Thread(target=student, args=(server.host, server.port,
                                                        renderers + k, stop, stats))
@@ -295,6 +296,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--abandoned", type=int, default=20)
     ap.add_argument("--heavy-every", type=int, default=0, metavar="K",
                     help="one render in K runs the 128-instruction program (0: none)")
+    ap.add_argument("--depths", default="6,7", help="sphere depths the renderers ask for")
+    ap.add_argument("--think", type=float, default=0.0, metavar="S",
+                    help="a renderer's mean pause between renders (0: none, continuous)")
     ap.add_argument("--python", default=sys.executable)
     ap.add_argument("--pythonpath", default=str(ROOT))
     ap.add_argument("--workers", type=int, default=None)
@@ -303,6 +307,10 @@ def main(argv: list[str] | None = None) -> int:
     if not (0 <= args.renderers + args.students <= MAX_CLIENTS and
             0 <= args.abandoned <= MAX_CLIENTS and 0 < args.seconds <= MAX_SECONDS):
         ap.error(f"at most {MAX_CLIENTS} clients and {MAX_SECONDS} s")
+    try:
+        depths = tuple(int(d) for d in args.depths.split(","))
+    except ValueError:
+        ap.error(f"--depths {args.depths}: whole numbers, comma-separated")
     server = Server(args.python, args.pythonpath, args.workers)
     try:
         warm = Client(server.host, server.port, 0)
@@ -312,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
         result: dict[str, Any] = {"cpus": os.cpu_count(), "pythonpath": args.pythonpath}
         result["crowd"] = crowd(server, args.renderers, args.students, args.seconds,
-                                 args.heavy_every)
+                                 args.heavy_every, depths, args.think)
         show(f"crowd ({args.renderers} rendering, {args.students} students)", result["crowd"])
         if args.abandoned:
             result["abandoned"] = after_abandoned(server, args.abandoned)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import http.client
 import json
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -202,3 +203,36 @@ def test_a_light_whose_length_overflows_or_underflows_is_its_direction(
 
     plain = [float(np.sign(x)) for x in light]
     assert np.array_equal(picture(light), picture(plain))
+
+
+def _post_routes() -> list[str]:
+    """Every POST route of the app under /api/, a path parameter filled in ("x"): the routes
+    added later are walked too."""
+    from vpasm.serve.app import create_app
+
+    out = []
+    for route in create_app().routes:
+        path = getattr(route, "path", "")
+        if path.startswith("/api/") and "POST" in (getattr(route, "methods", None) or ()):
+            out.append(re.sub(r"\{[^}]+\}", "x", path))
+    return sorted(out)
+
+
+#: Bodies any route must refuse at the door or by its own rules, whatever keys it takes.
+GENERIC = [
+    BIG_INT.encode(), ("-" + BIG_INT).encode(), HUGE_INT.encode(), b"1e400", b"-1e400",
+    b'"\\ud800"', b"[" * 5000 + b"]" * 5000, b'{"\\ud800": "\\udfff"}',
+    raw('{"source": {S}, "scene": "\\ud800", "name": "\\ud800", "x": {H}, "y": {B}, '
+        '"index": {H}, "vertex": {B}, "step": 1e400, "depth": {H}}', S=SOURCE, H=HUGE_INT,
+        B=BIG_INT),
+    raw('{"source": "\\ud800", "scene": {H}, "name": {H}, "vertex": -1e400}', H=HUGE_INT),
+    b'{"source": {"source": {"source": ["\\udbff"]}}}',
+]
+
+
+@pytest.mark.parametrize("route", _post_routes())
+def test_every_post_route_refuses_the_generic_hostile_bodies(client: Client, route: str) -> None:
+    for body in GENERIC:
+        r = client.post(route, content=body, headers=JSON)
+        assert r.headers["content-type"].startswith("application/json"), (route, r.text)
+        assert r.status_code < 500, (route, body[:80], r.text)

@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test bench fuzz accuracy lint system-deps clean
+.PHONY: run test test-cpus mutate bench fuzz accuracy lint system-deps clean
 
 run: $(STAMP) system-deps
 	$(PY) -m vpasm.cli.mainjob
@@ -22,6 +22,25 @@ bench: $(STAMP) system-deps
 	$(PY) tests/bench/interleaved.py
 	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds tests/bench/bench_serve.py
 	$(PY) -m pytest -q -s -p no:cacheprovider --benchmark-enable --benchmark-only --benchmark-columns=median,iqr,rounds --benchmark-sort=name tests/bench/bench_check.py
+
+# The numerics tests again as numba compiles for other CPUs: "generic" (x86-64 without AVX)
+# and "haswell" (AVX2, no AVX-512), what a user's machine may be (issue 27 item 11 failed only
+# there). The files that test the policies' bits, fmath and the compiled tier; CI runs this.
+NUMERICS_TESTS ?= tests/test_fmath.py tests/test_numerics.py tests/test_fused.py \
+	tests/test_conformance.py tests/test_hardening2_num_item06.py
+CPU_NAMES ?= generic haswell
+test-cpus: $(STAMP)
+	@for cpu in $(CPU_NAMES); do \
+	    echo "== NUMBA_CPU_NAME=$$cpu"; \
+	    NUMBA_CPU_NAME=$$cpu $(PY) -m pytest -q -p no:cacheprovider $(NUMERICS_TESTS) || exit 1; \
+	done
+
+# Mutation testing (cosmic-ray) of the core: each module with the tests that cover it, a seeded
+# sample of MUTANTS mutants a module (0: all), survivors listed with their diffs; a surviving
+# mutant is a missing test, or an equivalent one (say which in the issue). Minutes per module.
+MUTANTS ?= 20
+mutate: $(STAMP)
+	$(PY) tests/mutate.py --mutants $(MUTANTS) $(MUTATE_ARGS)
 
 # The assembler's fuzz targets (tests/test_fuzz.py) for FUZZ_EXAMPLES inputs in all, with
 # hypothesis' count of the inputs each target ran (about half an hour for the million).

@@ -25,9 +25,11 @@ bench: $(STAMP) system-deps
 
 # The numerics tests again as numba compiles for other CPUs: "generic" (x86-64 without AVX)
 # and "haswell" (AVX2, no AVX-512), what a user's machine may be (issue 27 item 11 failed only
-# there). The files that test the policies' bits, fmath and the compiled tier; CI runs this.
+# there). The files that test the policies' bits, fmath and the compiled tier (about 2.5 CPU
+# minutes a CPU name, kernels compiled cold; the conformance vectors, five more minutes each,
+# stay in the native run); CI runs this.
 NUMERICS_TESTS ?= tests/test_fmath.py tests/test_numerics.py tests/test_fused.py \
-	tests/test_conformance.py tests/test_hardening2_num_item06.py
+	tests/test_hardening2_num_item06.py
 CPU_NAMES ?= generic haswell
 test-cpus: $(STAMP)
 	@for cpu in $(CPU_NAMES); do \

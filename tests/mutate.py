@@ -31,9 +31,15 @@ TARGETS: dict[str, list[str]] = {
                                "tests/test_hardening2_num_item19.py"],
     "vpasm/asm/validate.py": ["tests/test_assembler.py", "tests/test_hardening_asm.py"],
     "vpasm/asm/semantics.py": ["tests/test_semantics.py", "tests/test_conformance.py"],
-    "vpasm/sim/numerics.py": ["tests/test_numerics.py", "tests/test_conformance.py",
-                              "tests/test_hardening2_num_item19.py"],
 }
+# The policies: one module each in the registry (vpasm/sim/policies/) where it exists, else
+# the single numerics module they come from.
+_POLICY_TESTS = ["tests/test_numerics.py", "tests/test_conformance.py",
+                 "tests/test_hardening2_num_item19.py"]
+_REGISTRY = sorted(p.relative_to(ROOT).as_posix()
+                   for p in (ROOT / "vpasm" / "sim" / "policies").glob("*.py")
+                   if p.name != "__init__.py")
+TARGETS.update({m: _POLICY_TESTS for m in (_REGISTRY or ["vpasm/sim/numerics.py"])})
 
 #: Operators left out: the arithmetic swaps other than + <-> - and * <-> /, the bit and shift
 #: ones (the bit tricks are tested bit for bit elsewhere) and exception/decorator removal.

@@ -3,6 +3,9 @@ that kills it (the mutant named in each docstring was applied by hand and this t
 
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -127,3 +130,56 @@ def test_hardening2_item19_decode_replicates_scalar_swizzle() -> None:
     decoded = nv2a.decode(words)
     rcp = next(i for i in decoded.instructions if i.opcode == "RCP")
     assert rcp.srcs[0].swizzle == parsed.instructions[0].srcs[0].swizzle == (1, 1, 1, 1)
+
+
+# -- survivors of `make mutate` (tests/mutate.py) over vpasm/scene/layouts.py ----------------
+
+def test_hardening2_mutate_gl_light_products_and_normal_matrix() -> None:
+    """gl_light's ambient product sits in c[17] (a light with ambient makes it non-zero) and
+    the inverse transpose of the modelview is tracked at c[8..11]. Mutants killed: c[17] ->
+    c[18] in _fill_gl_light, the track address 8 -> 9."""
+    s = _scene("ambient = [0.1, 0.2, 0.3]")
+    obj = s.objects[0]
+    c = s.constants(obj)
+    np.testing.assert_allclose(c[17, :3], np.array(s.material.ambient[:3]) * [0.1, 0.2, 0.3])
+    modelview = s.view @ obj.model
+    np.testing.assert_allclose(c[8:12], np.linalg.inv(modelview).T, atol=1e-12)
+
+
+MVP_PROGRAM = ("!!VP1.0\nDP4 o[HPOS].x, c[0], v[OPOS];\nDP4 o[HPOS].y, c[1], v[OPOS];\n"
+               "DP4 o[HPOS].z, c[2], v[OPOS];\nDP4 o[HPOS].w, c[3], v[OPOS];\n"
+               "MOV o[COL0], c[4];\nEND\n")
+
+
+def _mvp_scene(folder: str, layout: str, extra: str = ""):  # type: ignore[no-untyped-def]
+    (Path(folder) / "mvp.vp").write_text(MVP_PROGRAM)
+    text = GL_LIGHT_SCENE.format(extra="").replace('layout = "gl_light"', f'layout = "{layout}"')
+    text = text.replace('"builtin:gl_light"', '"mvp.vp"').replace("[camera]", extra + "[camera]")
+    return loads_scene(text, "mvp.toml", folder)
+
+
+def test_hardening2_mutate_tracked_identity() -> None:
+    """A [[track]] of the identity loads the 4x4 identity (and the program sees it: o[HPOS]
+    is the position). Mutant killed: np.identity(4) -> np.identity(3) in layouts.tracked."""
+    extra = ('[[track]]\naddress = 0\nmatrix = "identity"\ntransform = "identity"\n'
+             '[constants]\n"c[4]" = [1.0, 0.5, 0.25, 1.0]\n')
+    with tempfile.TemporaryDirectory() as folder:
+        s = _mvp_scene(folder, "none", extra)
+        obj = s.objects[0]
+        assert np.array_equal(s.constants(obj)[0:4], np.identity(4))
+        hpos = s.run(obj)["HPOS"]
+        positions = s.vertex_attributes(obj)[0]
+        np.testing.assert_array_equal(hpos[:, :3], np.asarray(positions, np.float32)[:, :3])
+
+
+def test_hardening2_mutate_mvp_layout_is_not_lighting() -> None:
+    """validate-lighting refuses a scene whose layout describes no lighting with one clear
+    error. Mutant killed: lit=False -> True on the mvp layout."""
+    from vpasm.asm.errors import InputError
+    from vpasm.verify.lighting import validate_lighting
+
+    with tempfile.TemporaryDirectory() as folder:
+        s = _mvp_scene(folder, "mvp", '[constants]\n"c[4]" = [1.0, 0.5, 0.25, 1.0]\n')
+        assert s.layout.name == "mvp"
+        with pytest.raises(InputError, match="describes no lighting"):
+            validate_lighting(s)

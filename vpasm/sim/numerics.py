@@ -9,7 +9,7 @@ re-exported for the code that reads them.
 
 from __future__ import annotations
 
-from .policies import describe, names
+from .policies import arrays, describe, names
 from .policies import get as _policy
 from .policies.arrays import Numerics, quiet
 from .policies.constants import (
@@ -35,7 +35,7 @@ __all__ = ["ARL_MAX", "ARL_MIN", "CANONICAL_NAN", "CANONICAL_NAN_BITS",
 
 def get(name: str) -> Numerics:
     """The policy called ``name`` on arrays; ValueError naming the choices otherwise."""
-    return _policy(name).array  # type: ignore[no-any-return]
+    return arrays.of(_policy(name))
 
 
 def __getattr__(attr: str) -> object:

@@ -336,7 +336,7 @@ def _lit(src: _Source, op: Op) -> None:
     ly, lz = (f"b{b}" for b in op.outs)
     src.line(f"{ly} = {src.fn('lit_y')}({src.val(x)})")
     if isinstance(y, Const):  # the power depends on the constants only: LIT at x = 1 has it
-        power = src.const(src.policy.array.lit(src.dtype.type(1.0), y.value, w.value)[1])
+        power = src.const(nm.get(src.policy.name).lit(src.dtype.type(1.0), y.value, w.value)[1])
         src.line(f"{lz} = {power} if {ly} > {zero} else {zero}")
         return
     k = float(common.lit_clamp(src.dtype.type(w.value)))

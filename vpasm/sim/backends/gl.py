@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ...asm.errors import InputError, VPError
+from .. import numerics as nm
 from . import RunInputs, canonical_nans, full_attribute
 from .glsl import GLSLProgram, translate
 
@@ -180,7 +181,7 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
 
     import moderngl
 
-    policy = policy.array
+    policy = nm.get(policy.name)
     with gl_context() as ctx:
         prog = compile_glsl(glsl)
         _STATE["fbo"].use()

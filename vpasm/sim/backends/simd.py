@@ -57,7 +57,7 @@ class Compiler(Arithmetic):
     def __init__(self, program: Program, inputs: RunInputs) -> None:
         self.program = program
         self.policy = policies.get(inputs.numerics)
-        self.n = self.policy.array
+        self.n = nm.get(self.policy.name)
         self.dt = self.n.dtype
         self.constants = inputs.constants
         self.attributes = inputs.attributes

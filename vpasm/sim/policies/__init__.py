@@ -5,8 +5,8 @@ rule, how NaNs come out, its rounding, whether OpenGL can run it, whether it mod
 and the module that states its arithmetic once, as scalar functions (one vertex, one value at
 a time) in an explicit table ``OPS = {step: function}``. Every tier is derived from that table:
 the compiled kernels call the functions (`vpasm.sim.backends.fused`), the NumPy plan and the
-reference executor run them over arrays (`vpasm.sim.policies.arrays`), so no tier restates any
-of it.
+reference executor run them over arrays (`vpasm.sim.policies.arrays`, reached as
+`vpasm.sim.numerics.get`), so no tier restates any of it.
 
 This module is the only one that names a policy. Everything else asks it: `names`, `get`,
 `machine`, and the traits. It imports no numba: listing the policies (the command line's
@@ -96,19 +96,6 @@ class Policy:
     def canonical_outputs(self) -> bool:
         """Whether a run's outputs get their NaNs made canonical at the end (see nan_bits)."""
         return self.nan_bits is None
-
-    @property
-    def array(self) -> Any:
-        """The policy on arrays (`vpasm.sim.policies.arrays.Numerics`), made once."""
-        n = self._loaded.get("array")
-        if n is None:
-            from .arrays import Numerics
-
-            with _LOCK:
-                n = self._loaded.get("array")
-                if n is None:
-                    n = self._loaded["array"] = Numerics(self)
-        return n
 
 
 _LOCK = threading.RLock()

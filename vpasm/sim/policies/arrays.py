@@ -224,3 +224,16 @@ def dot_operands(terms: Sequence[Any]) -> list[Any]:
     pairs = [t for t in terms if isinstance(t, tuple)]
     rest = [t for t in terms if not isinstance(t, tuple)]
     return [a for a, _ in pairs] + [b for _, b in pairs] + rest
+
+
+_MADE: dict[str, Numerics] = {}
+_MADE_LOCK = threading.Lock()
+
+
+def of(policy: Policy) -> Numerics:
+    """``policy`` on arrays, made once per policy (its loops compiled as they are first used)."""
+    with _MADE_LOCK:
+        n = _MADE.get(policy.name)
+        if n is None or n.policy is not policy:  # (a test may register a name again)
+            n = _MADE[policy.name] = Numerics(policy)
+        return n

@@ -22,6 +22,7 @@ import pytest
 
 import vpasm
 from vpasm.asm.isa import OPCODES
+from vpasm.sim import policies
 
 VECTOR_DIR = Path(__file__).resolve().parent.parent / "spec" / "conformance"
 FILES = sorted(VECTOR_DIR.glob("*.json"))
@@ -41,7 +42,7 @@ RUN_OPTIONS: dict[str, dict[str, Any]] = {
     "simd_fused_software": {"backend": "simd", "jit": "always", "hardware_rounding": False},
 }
 ONLY_POLICY = {"simd_software": "spec", "simd_fused_software": "spec"}
-POLICIES = ("spec", "fast", "exact")
+POLICIES = policies.names()  # every registered policy, the machine's included
 
 #: (vector id, backend, policy) -> why it fails: a vpasm bug, never a reason to change a vector.
 #: (Empty: the bugs these vectors found are fixed; strict xfails would flag a fixed one.)

@@ -23,13 +23,14 @@ from vpasm.asm.errors import InputError
 from vpasm.asm.isa import Version
 from vpasm.scene.layouts import LectureLighting
 from vpasm.scene.meshes import tetra_sphere
+from vpasm.sim import policies
 from vpasm.sim.backends import fused, simd
 from vpasm.sim.runtime import prepare
 
 ROOT = Path(__file__).resolve().parent.parent
 PROGRAMS = ROOT / "programs"
 LECTURE = (PROGRAMS / "lecture_lighting.vp").read_text()
-POLICIES = ("spec", "fast", "exact")
+POLICIES = policies.names()  # every registered policy, the machine's included
 
 
 def lowered(program: vpasm.Program | str, attrs: dict, consts: object,

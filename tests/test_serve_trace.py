@@ -13,8 +13,9 @@ import pytest
 from conftest import PROGRAMS
 
 import vpasm
+from vpasm.sim import policies
 
-POLICIES = ("spec", "fast", "exact")
+POLICIES = policies.names()  # every registered policy, the machine's included
 
 # v[TEX0] = (1, 2, 3, 4), v[TEX1] = (5, 6, 7, 8).
 SELF_READS = """!!VP1.0

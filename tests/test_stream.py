@@ -16,12 +16,13 @@ import vpasm
 from vpasm.asm.errors import InputError
 from vpasm.cli import main
 from vpasm.scene.layouts import LectureLighting
+from vpasm.sim import policies
 from vpasm.sim.stream import NpyFile, npy_array
 
 ROOT = Path(__file__).resolve().parent.parent
 LECTURE = (ROOT / "programs" / "lecture_lighting.vp").read_text()
 CONSTANTS = LectureLighting().constants()
-POLICIES = ["spec", "fast", "exact"]
+POLICIES = policies.names()  # every registered policy, the machine's included
 
 
 def _inputs(n: int, seed: int = 0) -> dict[str, np.ndarray]:

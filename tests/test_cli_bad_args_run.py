@@ -301,11 +301,14 @@ def test_crosscheck_worst_inputs_under_their_own_table(work: Path,
     np.save(work / "ten.npy", pos)
     assert main(["crosscheck", "rcp.vp", "--attr", "OPOS=ten.npy"]) == 1
     out = capsys.readouterr().out
-    fast_at, spec_at = out.index("numerics fast"), out.index("numerics spec")
-    fast_inputs = out.index("v[0] = (12, 13, 14, 15)")  # vertex 3
-    spec_inputs = out.index("v[0] = (28, 29, 30, 31)")  # vertex 7
-    assert fast_at < fast_inputs < spec_at < spec_inputs
-    assert out.index("worst vertex 3") < spec_at < out.index("worst vertex 7")
+    # The tables come in the registry's order of the policies; each is followed by its own.
+    tables = sorted((out.index(f"numerics {p}"), p) for p in ("fast", "spec"))
+    ends = [start for start, _ in tables[1:]] + [len(out)]
+    own = {"fast": ("v[0] = (12, 13, 14, 15)", "worst vertex 3"),  # vertex 3
+           "spec": ("v[0] = (28, 29, 30, 31)", "worst vertex 7")}  # vertex 7
+    for (start, policy), end in zip(tables, ends, strict=True):
+        for text in own[policy]:
+            assert start < out.index(text) < end, (policy, text)
 
 
 @pytest.mark.gl

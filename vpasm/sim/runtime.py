@@ -459,16 +459,15 @@ def output_buffers(out: Any, inputs: RunInputs) -> dict[int, np.ndarray]:
     return buffers
 
 
-def run_state_program(program: ProgramLike, constants: Any = None,
-                      v0: Sequence[float] = DEFAULT_ATTRIBUTE, numerics: str | None = None
-                      ) -> np.ndarray:
-    """§2.14.4 ExecuteProgramNV: run a vertex state program once, v[0] = ``v0``; returns the
-    new (96, 4) program parameters (the input is not modified)."""
-    from .backends.reference import execute_state_program
-
+def prepare_state(program: ProgramLike, constants: Any, v0: Sequence[float],
+                  numerics: str | None, caller: str
+                  ) -> tuple[Program, nm.Numerics, np.ndarray, np.ndarray]:
+    """Check and normalise the inputs of a vertex state program's run (§2.14.4): the
+    program, its policy, v[0] as a (1, 4) row and the conditioned (96, 4) constants.
+    ``caller`` names the function in the message for a program that is no state program."""
     prog = as_program(program)
     if not prog.is_state_program:
-        raise InputError("run_state_program() runs vertex state programs (!!VSP1.0); this is "
+        raise InputError(f"{caller}() takes vertex state programs (!!VSP1.0); this is "
                          f"a {prog.version.value} program")
     policy = policy_of(numerics)
     v = fill_attribute(v0, "v[0]")
@@ -477,4 +476,16 @@ def run_state_program(program: ProgramLike, constants: Any = None,
     with np.errstate(over="ignore"):  # out-of-range values were refused: none overflows here
         table = policy.condition(exact_cast(with_defines(prog, constants_array(constants)),
                                             policy.dtype))
+    return prog, policy, v, np.ascontiguousarray(table)
+
+
+def run_state_program(program: ProgramLike, constants: Any = None,
+                      v0: Sequence[float] = DEFAULT_ATTRIBUTE, numerics: str | None = None
+                      ) -> np.ndarray:
+    """§2.14.4 ExecuteProgramNV: run a vertex state program once, v[0] = ``v0``; returns the
+    new (96, 4) program parameters (the input is not modified)."""
+    from .backends.reference import execute_state_program
+
+    prog, policy, v, table = prepare_state(program, constants, v0, numerics,
+                                           "run_state_program")
     return execute_state_program(prog, table, v, policy.name)

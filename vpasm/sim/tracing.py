@@ -20,7 +20,6 @@ from typing import Any
 import numpy as np
 
 from ..asm.analysis import live_masks, needed_slots, usage
-from ..asm.errors import InputError
 from ..asm.ir import DstReg, Program, RegFile, SrcReg
 from ..asm.isa import NUM_OUTPUTS, NUM_PARAMS, OUTPUT_NAMES
 from ..asm.printer import format_instruction
@@ -230,19 +229,11 @@ def trace_state_program(program: ProgramLike, constants: Any = None,
                         ) -> list[TraceStep]:
     """`trace` for a vertex state program (!!VSP1.0): its one run (§2.14.4, v[0] = ``v0``),
     instruction by instruction; the c[] it writes are in each step's ``changed``."""
-    from .runtime import as_program, constants_array, exact_cast, fill_attribute, policy_of
+    from .runtime import prepare_state
 
-    prog = as_program(program)
-    if not prog.is_state_program:
-        raise InputError("trace_state_program() traces vertex state programs (!!VSP1.0); "
-                         f"this is a {prog.version.value} program: use trace()")
-    policy = policy_of(numerics)
-    v = fill_attribute(v0, "v[0]")
-    if v.shape[0] != 1 or np.ndim(v0) != 1:
-        raise InputError("v0 is one vector of 1 to 4 values")
-    with np.errstate(over="ignore"):  # out-of-range values were refused: none overflows here
-        table = policy.condition(exact_cast(constants_array(constants), policy.dtype))
-    return _trace_inputs(prog, {0: v}, np.ascontiguousarray(table), policy.name)
+    prog, policy, v, table = prepare_state(program, constants, v0, numerics,
+                                           "trace_state_program")
+    return _trace_inputs(prog, {0: v}, table, policy.name)
 
 
 def _same(a: Vector | int, b: Vector | int) -> bool:

@@ -23,6 +23,7 @@ from vpasm.scene.terms import LectureTerms
 from vpasm.serve import app as serve_app
 from vpasm.serve import core
 from vpasm.serve.exercises import EXERCISES
+from vpasm.sim.numerics import NAMES
 
 LECTURE = (PROGRAMS / "lecture_lighting.vp").read_text()
 STATIC = ROOT / "vpasm" / "serve" / "static"
@@ -88,7 +89,7 @@ def test_the_page_starts_from_the_lecture_scene(client: TestClient) -> None:
     scene = load_scene("lecture")
     assert tuple(d["light"]) == tuple(scene.lights[0].position[:3]) == (1.0, 1.0, 1.0)
     assert 12 * 4 ** d["max_depth"] <= d["max_vertices"] < 12 * 4 ** (d["max_depth"] + 1)
-    assert d["numerics"] == ["spec", "fast", "exact"]
+    assert d["numerics"] == list(NAMES)  # every policy, a fourth too
 
 
 def test_programs_are_the_shipped_ones_lecture_first(client: TestClient) -> None:

@@ -470,3 +470,22 @@ def test_the_commands_class_server_options() -> None:
     plain = build_parser().parse_args(["serve"])
     assert (plain.allow_host, plain.token, plain.workers, plain.time_limit) == \
         ([], None, None, None)
+
+
+def test_the_server_keeps_even_the_system_temporary_folder_inside_its_own(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> None:
+    """A library that writes into the system's temporary folder (lark's cached parser tables)
+    writes into the server's folder, which goes when the server stops."""
+    import os
+    import tempfile
+
+    for name in ("TMPDIR", "XDG_CACHE_HOME", "VPASM_CACHE_DIR", "NUMBA_CACHE_DIR",
+                 "MESA_SHADER_CACHE_DIR"):
+        monkeypatch.setenv(name, os.environ.get(name, ""))
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    ws = core.Workspace(tmp_path / "ws")
+    (tmp_path / "ws").mkdir()
+    serve_app._private_caches(ws)
+    assert tempfile.gettempdir() == str(tmp_path / "ws" / "tmp") == os.environ["TMPDIR"]
+    with tempfile.NamedTemporaryFile() as f:
+        assert f.name.startswith(str(tmp_path / "ws"))

@@ -29,6 +29,7 @@ import secrets
 import signal
 import socket
 import sys
+import tempfile
 import threading
 import time
 import webbrowser
@@ -432,10 +433,15 @@ def listen(host: str, port: int) -> socket.socket:
 def _private_caches(ws: Workspace) -> None:
     """Point the caches the libraries under vpasm keep (numba's machine code, vpasm's compiled
     kernels, Mesa's shaders, anything else under XDG_CACHE_HOME) into the workspace, so that
-    the server writes nothing outside its temporary folder. Set before any of them loads."""
+    the server writes nothing outside its temporary folder. Set before any of them loads.
+    The system's temporary folder too, for the libraries that keep files there (lark's parser
+    tables with ``cache=True``): Python's `tempfile` and child processes both see it."""
     for name, sub in (("XDG_CACHE_HOME", "cache"), ("VPASM_CACHE_DIR", "vpasm"),
                       ("NUMBA_CACHE_DIR", "numba"), ("MESA_SHADER_CACHE_DIR", "mesa")):
         os.environ[name] = str(ws.root / sub)
+    tmp = ws.root / "tmp"
+    tmp.mkdir(exist_ok=True)
+    os.environ["TMPDIR"] = tempfile.tempdir = str(tmp)
 
 
 def _warm_up(ws: Workspace, ready: threading.Event) -> None:

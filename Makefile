@@ -25,7 +25,7 @@ bench: $(STAMP) system-deps
 
 # The numerics tests again as numba compiles for other CPUs: "generic" (x86-64 without AVX)
 # and "haswell" (AVX2, no AVX-512), what a user's machine may be (issue 27 item 11 failed only
-# there). The files that test the policies' bits, fmath and the compiled tier (about 2.5 CPU
+# there). The files that test the policies' bits, fmath and the compiled tier (about 2 CPU
 # minutes a CPU name, kernels compiled cold; the conformance vectors, five more minutes each,
 # stay in the native run); CI runs this.
 NUMERICS_TESTS ?= tests/test_fmath.py tests/test_numerics.py tests/test_fused.py \

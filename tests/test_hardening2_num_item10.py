@@ -1,7 +1,8 @@
 """Issue 27 item 10: `make run` printed a process's one-off start-up as the spec policy's speed
 ("spec: 49152 vertices in 1069 ms, fast: 3.6 ms"). The main job now prints each policy's first
 run and one-off apart from its steady state; and a new process no longer builds the grammar's
-LALR tables (lark keeps them in its cache file). The numbers: tests/bench/one_off.py."""
+LALR tables (lark keeps them in a file of vpasm's cache folder). The numbers:
+tests/bench/one_off.py."""
 
 from __future__ import annotations
 
@@ -46,25 +47,42 @@ def test_hardening2_item10_timed_runs_separates_the_first_call() -> None:
     assert first >= 0 and steady >= 0
 
 
-PARSE = ("import vpasm; vpasm.parse(open(sys.argv[1]).read()); "
-         "import tempfile; print(tempfile.gettempdir())")
+PARSE = "import sys, vpasm; vpasm.parse(open(sys.argv[1]).read()); print('parsed')"
+
+
+def _parse_in_new_process(env: dict[str, str]) -> None:
+    program = str(Path(__file__).resolve().parent.parent / "programs" / "lecture_lighting.vp")
+    out = subprocess.run([sys.executable, "-c", PARSE, program], env=env, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0 and out.stdout.strip() == "parsed", out.stderr[-2000:]
+    assert not out.stderr  # not a word, a corrupt or unwritable cache included
 
 
 def test_hardening2_item10_grammar_tables_cached_between_processes(tmp_path: Path) -> None:
-    """The first process writes lark's cache file into the temp folder, the next one reads it
-    (the file is not rewritten) and parses the same."""
-    env = {**os.environ, "TMPDIR": str(tmp_path)}
-    program = str(Path(__file__).resolve().parent.parent / "programs" / "lecture_lighting.vp")
-
-    def parse_in_new_process() -> None:
-        out = subprocess.run([sys.executable, "-c", "import sys; " + PARSE, program], env=env,
-                             capture_output=True, text=True, timeout=300)
-        assert out.returncode == 0, out.stderr[-2000:]
-        assert out.stdout.strip() == str(tmp_path)
-
-    parse_in_new_process()
-    cached = sorted(tmp_path.glob(".lark_cache*"))
+    """The first process writes the tables into vpasm's cache folder (not the shared temp
+    folder: lark unpickles the file), the next one reads them (the file is not rewritten)."""
+    env = {**os.environ, "VPASM_CACHE_DIR": str(tmp_path / "cache"),
+           "TMPDIR": str(tmp_path / "tmp")}
+    (tmp_path / "tmp").mkdir()
+    _parse_in_new_process(env)
+    cached = list((tmp_path / "cache" / "grammar").iterdir())
     assert len(cached) == 1 and cached[0].stat().st_size > 1000
+    assert not list((tmp_path / "tmp").iterdir())
     stamp = cached[0].stat().st_mtime_ns
-    parse_in_new_process()
+    _parse_in_new_process(env)
     assert cached[0].stat().st_mtime_ns == stamp
+
+
+def test_hardening2_item10_grammar_cache_off_or_unusable(tmp_path: Path) -> None:
+    """VPASM_CACHE_DIR= (empty) means no cache file; a cache folder that cannot be made, or a
+    corrupt cache file, still parses (lark rebuilds the tables)."""
+    env = {**os.environ, "VPASM_CACHE_DIR": "", "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    _parse_in_new_process(env)
+    assert not (tmp_path / "xdg").exists()
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    _parse_in_new_process({**os.environ, "VPASM_CACHE_DIR": str(blocker)})
+    corrupt = tmp_path / "corrupt"
+    (corrupt / "grammar").mkdir(parents=True)
+    (corrupt / "grammar" / "vp.lark-tables").write_bytes(b"garbage\n\x80\x04junk")
+    _parse_in_new_process({**os.environ, "VPASM_CACHE_DIR": str(corrupt)})

@@ -12,9 +12,11 @@ first instruction past the limit (the rest is counted, not parsed); positions co
 
 from __future__ import annotations
 
+import os
 import re
 from functools import lru_cache
 from importlib import resources
+from pathlib import Path
 
 from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
@@ -49,9 +51,34 @@ def _lark() -> Lark:
     for marker, cls in _CLASS_MARKERS.items():
         names = [o.name for o in OPCODES.values() if o.cls is cls]
         text = text.replace(marker, " | ".join(f'"{n}"' for n in names))
-    # cache=True: lark keeps the LALR tables in a file of the temp folder keyed by the grammar
-    # text and options, so a new process loads them (~15 ms) instead of building them (~200 ms).
-    return Lark(text, parser="lalr", lexer="contextual", maybe_placeholders=False, cache=True)
+    # The LALR tables from a file, so that a new process loads them (~15 ms) instead of building
+    # them (~200 ms); lark checks the grammar's hash on the file's first line and rebuilds (and
+    # rewrites it) when they differ or the file is unreadable.
+    return Lark(text, parser="lalr", lexer="contextual", maybe_placeholders=False,
+                cache=_grammar_cache())
+
+
+def _grammar_cache() -> str | bool:
+    """The file of the tables: in vpasm's cache folder (``VPASM_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/vpasm`` or ``~/.cache/vpasm``; ``VPASM_CACHE_DIR=`` with no value: none),
+    not lark's default in the shared temp folder, since lark unpickles it. False (no cache)
+    where the folder cannot be made or written."""
+    env = os.environ.get("VPASM_CACHE_DIR")
+    if env is not None and not env:
+        return False
+    if env:
+        base = Path(env)
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = (Path(xdg) if xdg else Path.home() / ".cache") / "vpasm"
+    folder = base / "grammar"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    if not os.access(folder, os.W_OK):
+        return False
+    return str(folder / "vp.lark-tables")
 
 
 # What each terminal is called in a message.

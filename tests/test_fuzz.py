@@ -125,7 +125,7 @@ _LETTERS = st.one_of(st.sampled_from(["x", "y", "z", "w", "xyzw", "wzyx", "xy", 
                      st.from_regex(r"[a-z0-9_]{1,5}", fullmatch=True))
 #: Strings of the grammar, most terminals drawn near their legal values so that many inputs
 #: get past the parser to the validator (and some are valid programs).
-grammar_text = from_lark(_lark(), explicit={
+grammar_text = from_lark(_lark(cached=False), explicit={
     "_SPACE": _SPACE,
     "INT": st.one_of(st.integers(0, 99).map(str), st.sampled_from(["0", "00", "64", "65",
                                                                    "95", "96", "9" * 12])),

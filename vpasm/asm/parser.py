@@ -45,8 +45,11 @@ _CLASS_MARKERS = {"@ARL@": OpClass.ARL, "@VECTOR@": OpClass.VECTOR, "@SCALAR@": 
                   "@BIN@": OpClass.BIN, "@TRI@": OpClass.TRI}
 
 
-@lru_cache(maxsize=1)
-def _lark() -> Lark:
+@lru_cache(maxsize=2)
+def _lark(cached: bool = True) -> Lark:
+    """The parser. ``cached=False``: built from the grammar here, never from the tables file
+    (a Lark loaded from it has no ``grammar``, which tools such as hypothesis' ``from_lark``
+    read)."""
     text = resources.files(__package__).joinpath("grammar.lark").read_text()
     for marker, cls in _CLASS_MARKERS.items():
         names = [o.name for o in OPCODES.values() if o.cls is cls]
@@ -55,7 +58,7 @@ def _lark() -> Lark:
     # them (~200 ms); lark checks the grammar's hash on the file's first line and rebuilds (and
     # rewrites it) when they differ or the file is unreadable.
     return Lark(text, parser="lalr", lexer="contextual", maybe_placeholders=False,
-                cache=_grammar_cache())
+                cache=_grammar_cache() if cached else False)
 
 
 def _grammar_cache() -> str | bool:

@@ -799,7 +799,7 @@ def test_get_and_descriptions() -> None:
     assert EXACT.dtype == np.float64
     with pytest.raises(ValueError, match="spec, fast, exact"):
         nm.get("ieee")
-    assert set(nm.DESCRIPTIONS) == {"spec", "fast", "exact"}
+    assert set(nm.DESCRIPTIONS) == set(nm.NAMES) >= {"spec", "fast", "exact"}
     assert all("\n" not in d and d for d in nm.DESCRIPTIONS.values())
     assert bits(nm.CANONICAL_NAN) == 0x7FC00000
     assert float(FLT_MIN) == 2.0**-126

@@ -130,6 +130,10 @@ class ZeroRules:
     abs_negative_zero: bool = True  # the sign bit of ABS(-0)
     min_zeros: tuple[bool, bool] = (True, False)  # sign bits of MIN(+0, -0), MIN(-0, +0)
     max_zeros: tuple[bool, bool] = (False, True)  # sign bits of MAX(+0, -0), MAX(-0, +0)
+    #: MIN/MAX of a NaN operand are NaN (§2.14.1.11); the NV2A orders NaNs' raw bits with the
+    #: numbers and returns an operand instead, which the model does not follow: there it
+    #: claims nothing (an unbounded error).
+    nan_min_max: bool = True
 
     @classmethod
     def of(cls, policy: Any) -> ZeroRules:
@@ -137,10 +141,14 @@ class ZeroRules:
             return bool(np.signbit(x))
 
         pairs = ((0.0, -0.0), (-0.0, 0.0))
+        nan = float("nan")
+        nans = [policy.min(nan, 1.0), policy.min(1.0, nan), policy.max(nan, 1.0),
+                policy.max(1.0, nan)]
         return cls(bool(policy.slt(-0.0, 0.0)), sign(policy.mul(0.0, -1.0)),
                    sign(policy.abs(-0.0)),
                    (sign(policy.min(*pairs[0])), sign(policy.min(*pairs[1]))),
-                   (sign(policy.max(*pairs[0])), sign(policy.max(*pairs[1]))))
+                   (sign(policy.max(*pairs[0])), sign(policy.max(*pairs[1]))),
+                   all(bool(np.isnan(x)) for x in nans))
 
 
 def _order_key(v: np.ndarray) -> np.ndarray:
@@ -216,15 +224,21 @@ class Bounds(Arithmetic):
     # ``t >= 0 ? t : -t``), NaN results +NaN: the sign of a zero they pass on is the one the
     # spec's sides compute (np.minimum / np.maximum / np.abs choose other signs: ABS(-0) is
     # -0 here, MAX(+0, -0) is +0), and it decides a later SLT/SGE in the total order.
+    def _select(self, v: np.ndarray, a: Bounded, b: Bounded) -> Bounded:
+        e = np.maximum(a.e, b.e)
+        if not self.rules.nan_min_max:
+            e = np.where(np.isnan(a.v) | np.isnan(b.v), np.inf, e)
+        return Bounded(_plus_nan(v, a.v, b.v), e)
+
     def min(self, a: Bounded, b: Bounded) -> Bounded:
         with np.errstate(all="ignore"):
             v = _zeros(np.where(a.v < b.v, a.v, b.v), a.v, b.v, self.rules.min_zeros)
-        return Bounded(_plus_nan(v, a.v, b.v), np.maximum(a.e, b.e))
+        return self._select(v, a, b)
 
     def max(self, a: Bounded, b: Bounded) -> Bounded:
         with np.errstate(all="ignore"):
             v = _zeros(np.where(a.v >= b.v, a.v, b.v), a.v, b.v, self.rules.max_zeros)
-        return Bounded(_plus_nan(v, a.v, b.v), np.maximum(a.e, b.e))
+        return self._select(v, a, b)
 
     @staticmethod
     def _compare(v: np.ndarray, a: Bounded, b: Bounded) -> Bounded:

@@ -294,6 +294,9 @@ def test_readme_command_runs_as_written(command: str, scratch: Path) -> None:
 def _serve(command: str, d: Path) -> None:
     """``vpasm serve`` on any free port: it says where it listens and serves its page there."""
     cmd = re.sub(r"--port \d+|--open", "", command).strip() + " --port 0"
+    # A class server's --host is this machine's address: here the loopback one stands in for
+    # it (the --allow-host and --token parts run as written), so nothing listens outside.
+    cmd = re.sub(r"--host \S+", "--host 127.0.0.1", cmd)
     env = {**os.environ, "V": _vpasm()}
     proc = subprocess.Popen(["bash", "-c", "exec " + cmd], cwd=d, env=env, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
@@ -304,7 +307,7 @@ def _serve(command: str, d: Path) -> None:
             if not line:
                 break
             seen.append(line)
-            m = re.search(r"http://127\.0\.0\.1:\d+/?", line)
+            m = re.search(r"http://127\.0\.0\.1:\d+/?(\?token=[^\s]+)?", line)
             url = m[0] if m else None
         assert url, "".join(seen)
         with urllib.request.urlopen(url, timeout=30) as page:

@@ -27,10 +27,20 @@ def test_run_none_program_is_input_error() -> None:
     assert vpasm.run(bytearray(PROGRAM.encode()))["HPOS"].shape == (1, 4)
 
 
-@pytest.mark.parametrize("numerics", ["bogus", None, 3, "SPEC"])
+@pytest.mark.parametrize("numerics", ["bogus", 3, "SPEC", b"spec"])
 def test_run_bogus_numerics_is_input_error(numerics: Any) -> None:
     with pytest.raises(InputError, match=r"unknown numerics policy .*spec, fast, exact"):
         vpasm.run(PROGRAM, numerics=numerics)
+
+
+def test_run_numerics_none_is_the_default_policy() -> None:
+    """numerics=None (every API's default) is the registry's default policy, spec."""
+    from vpasm.sim import policies
+
+    a = vpasm.run(PROGRAM, numerics=None)
+    b = vpasm.run(PROGRAM, numerics=policies.default())
+    assert policies.default() == "spec"
+    assert all(np.array_equal(a[k].view(np.uint32), b[k].view(np.uint32)) for k in a)
 
 
 @pytest.mark.parametrize(("backend", "numerics"), [

@@ -376,9 +376,9 @@ def test_require_on_a_program_says_it_needs_a_scene(
 
 def test_without_gl_the_vertex_metrics_stand_and_pixels_are_refused(
         one_level: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from vpasm.sim.backends import glsl
+    from vpasm.sim.backends import gl
 
-    monkeypatch.setattr(glsl, "gl_available", lambda: (False, "no EGL display"))
+    monkeypatch.setattr(gl, "gl_available", lambda: (False, "no EGL display"))
     report = _measure(one_level, machine_policy=None)
     assert report.picture is not None and report.picture.unavailable == "no EGL display"
     spec = _row(report, "reference spec").scene

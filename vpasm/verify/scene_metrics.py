@@ -212,14 +212,13 @@ class Pictures:
         shading = tuple(o.shading for o in self.scene.objects)
         bits = renderer = why = None
         try:
-            from ..sim.backends.glsl import gl_available, shared_context
+            from ..sim.backends import gl
 
-            ok, why_not = gl_available()
+            ok, why_not = gl.gl_available()
             if not ok:
                 why = why_not
             else:
-                ctx, lock = shared_context()
-                with lock:
+                with gl.gl_context() as ctx:
                     bits = int(ctx.info["GL_SUBPIXEL_BITS"])
                     renderer = str(ctx.info["GL_RENDERER"])
         except Exception as exc:  # no moderngl, no EGL: the vertex-level metrics still stand

@@ -215,9 +215,14 @@ def check_claims(command: str, out: str, d: Path) -> None:
     """What the README says of each command, checked on its output and files."""
     sub, words = subcommand(command), command.split()
     lecture = (d / "programs" / "lecture_lighting.vp").read_text()
-    if sub == "check":  # every shipped program passes every rule
-        count = len(list((d / "programs").glob("*.vp")))
+    if sub == "list":  # the built-in programs and scenes, usable by name
+        assert "lecture_lighting" in out and "lecture" in out.replace("lecture_lighting", "")
+    elif sub == "check":  # every file named passes every rule (warnings aside)
+        count = sum(len(list(d.glob(w))) for w in words[2:] if not w.startswith("-")
+                    and "*" in w) if any("*" in w for w in words) else 1
         assert out.count(": ok") == count, out
+    elif sub == "fmt" and ("--check" in words or "-i" in words):  # already canonical
+        assert out == ""
     elif sub == "fmt":  # canonical text: formatting it again changes nothing
         (d / "fmt_once.vp").write_text(out)
         again = run_as_written("$V fmt fmt_once.vp", d)
@@ -227,6 +232,11 @@ def check_claims(command: str, out: str, d: Path) -> None:
         assert "LIT R2, R1;" in out and "MAD o[COL0].xyz" in out
     elif sub == "info":
         assert "dead components" in out and "reads before write" in out
+    elif sub == "run" and words[2] == "lecture":  # a scene: its program over its mesh
+        assert "lecture (scene: lecture_lighting.vp): 12288 vertices" in out
+        assert "HPOS" in out and "COL0" in out
+    elif sub == "run" and "state_normalize" in command:  # the c[] a state program writes
+        assert "c[32]" in out and "0.6" in out and "0.8" in out  # (3, 0, 4) normalized
     elif sub == "run" and "out.npz" in command:
         with np.load(d / "out.npz") as z:
             assert z["HPOS"].shape == z["COL0"].shape == (768, 4)
@@ -235,6 +245,8 @@ def check_claims(command: str, out: str, d: Path) -> None:
         folder = d / "out" / "run"
         assert sorted(p.name for p in folder.iterdir()) == ["COL0.npy", "HPOS.npy"]
         assert np.load(folder / "COL0.npy", mmap_mode="r").shape == (768, 4)
+    elif sub == "trace" and "dialects" in command:  # a dialect's program, traced
+        assert "(numerics spec; * = feeds the outputs it writes)" in out and "*" in out
     elif sub == "trace":  # one vertex, instruction by instruction; * marks what feeds it
         assert "LIT R2, R1;" in out and "*" in out
     elif sub == "crosscheck":
@@ -266,6 +278,8 @@ def check_claims(command: str, out: str, d: Path) -> None:
             assert _png_size(d / "out" / "err.png")[0] > 0
     elif sub == "layouts":
         assert all(f"{name}:" in out for name in ("lecture", "gl_light", "mvp", "none"))
+    elif sub == "encode" and words[2].endswith(".vsh"):  # nv2a-vsh's own words, pairs kept
+        assert " + " in out and "slots of 4 words" in out
     elif sub == "encode":  # "the lecture program takes 12 slots instead of 13"
         slots = "12 slots" if "--pair" in words else "13 slots"
         assert slots in out and (d / "lecture.inl").stat().st_size > 0

@@ -82,6 +82,9 @@ class _Item:
     reads: tuple[str, ...]
     writes: tuple[str, ...]
     lines: list[str] = field(default_factory=list)
+    #: Whether LLVM can run the item in vector lanes; one that cannot (a table lookup) gets a
+    #: loop of its own (`_loops`), so that it does not keep the rest of the body scalar.
+    vector: bool = True
 
 
 class _Source:
@@ -117,8 +120,8 @@ class _Source:
         return f"g{next(j for j, c in enumerate(self.columns) if c is column)}"
 
     def begin(self, reads: tuple[str, ...], writes: tuple[str, ...],
-              mode: str | None = None) -> None:
-        self.items.append(_Item(mode, reads, writes))
+              mode: str | None = None, vector: bool = True) -> None:
+        self.items.append(_Item(mode, reads, writes, vector=vector))
 
     def line(self, text: str) -> None:
         self.items[-1].lines.append(text)
@@ -161,16 +164,22 @@ class _Source:
         self.stores.append((target, col))
 
     def _loops(self) -> list[list[_Item]]:
-        """The items in runs of one mode: each run becomes a loop over the block."""
+        """The items in runs of one mode and one kind (vector or scalar): each run becomes a
+        loop over the block. LLVM's loop vectoriser takes a loop whole or not at all, and its
+        cost model refuses one that holds a table lookup of vpasm's exp2/log2 (a gather of
+        float64s, dearer than scalar loads on AVX2); such a step in a loop of its own leaves
+        the loops around it vectorised."""
         loops: list[list[_Item]] = []
         mode: str | None = None
+        vector = True
         for item in self.items:
-            if loops and (item.mode is None or item.mode == mode or mode is None):
+            if loops and item.vector == vector and (
+                    item.mode is None or item.mode == mode or mode is None):
                 loops[-1].append(item)
                 mode = mode or item.mode
             else:
                 loops.append([item])
-                mode = item.mode
+                mode, vector = item.mode, item.vector
         return loops
 
     def text(self, data_args: list[str]) -> str:
@@ -179,7 +188,24 @@ class _Source:
         scratch columns (so LLVM vectorises it: every access is unit-stride into one array at
         constant offsets), and the outputs are written from them. Under spec on the hardware
         mode, the body is cut into loops of one rounding mode each, the CPU switched between
-        them; values that cross from one loop to another go through scratch columns too."""
+        them; a step that cannot run in vector lanes gets a loop of its own (`_loops`); values
+        that cross from one loop to another go through scratch columns too.
+
+        What LLVM makes of the loops (numba's ``inspect_asm``/``inspect_llvm`` on `kernel`,
+        with LLVM's ``-pass-remarks=loop-vectorize``; AVX2, Zen 3, numba 0.6x), issue 22:
+
+        * the body loops vectorise, 8 float32 or 4 float64 lanes, under every policy: every
+          policy function is a straight line of selects (no branch, no call once inlined),
+          every access unit-stride at a constant offset into ``s``; fast's IEEE ops become
+          packed ops one for one, spec's truncation (`common.rz_finish`) packed float64 and
+          int64 bit operations, nv2a's adder packed int32 shifts and blends (the widest:
+          about 200 instructions per 8 lanes for a DP4, which is why nv2a stays behind);
+        * the loops of EXP, LOG and a LIT whose power is not multiplied out stay scalar: the
+          cost model declines the gathers of vpasm's exp2/log2 tables; kept apart, they no
+          longer hold the whole body scalar (nv2a's lecture kernel: 4 -> 9 M vertices/s);
+        * the attribute loop and the output loop stay scalar ("cannot identify array
+          bounds": AoS rows with a stride known only at run time); they move the bytes a
+          copy moves, and ``fast`` runs at the copy's rate with them."""
         loops = self._loops()
         defined_in: dict[str, int] = {}
         crossing: list[str] = []  # locals read in a later loop than the one defining them
@@ -288,7 +314,7 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
         if src.hardware:
             mode = "rz" if op.step.rounds else ("rn" if op.step in _RN_STEPS else None)
         src.begin(tuple(f"b{a.id}" for a in op.args if isinstance(a, Buf)),
-                  tuple(f"b{b}" for b in op.outs), mode)
+                  tuple(f"b{b}" for b in op.outs), mode, _vectorises(src, op))
         LOWERING[op.step](src, op)
     outputs = tuple(plan.results)
     canonical = policy.canonical_outputs  # backends.canonical_nans (others: already are)
@@ -304,6 +330,29 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
                 src.store(target, f"b{v.id}", (f"b{v.id}",))
     return src.lowered([*(f"a{j}" for j in range(len(attrs))),
                         *(f"o{j}" for j in range(len(outputs)))], attrs, outputs)
+
+
+def _vectorises(src: _Source, op: Op) -> bool:
+    """Whether LLVM vectorises a loop holding step ``op``: not EXP or LOG (vpasm's exp2/log2
+    read tables, `vpasm.sim.fmath`), nor a LIT whose power is not multiplied out (`_lit`)."""
+    if op.step in (Step.EXP, Step.LOG):
+        return False
+    if op.step is Step.LIT:
+        return _lit_inline(src, op) in ("folded", "power")
+    return True
+
+
+def _lit_inline(src: _Source, op: Op) -> str | None:
+    """How `_lit` writes LIT out: "folded" (a constant power and base), "power" (a constant
+    small integer power, multiplied out), "general" (a constant power, vpasm's pow), or None
+    (one call of the policy's ``lit``)."""
+    _, y, w = op.args
+    if not isinstance(w, Const) or not all(src.policy.has(p) for p in _LIT_PARTS):
+        return None
+    if isinstance(y, Const):
+        return "folded"
+    k = float(common.lit_clamp(src.dtype.type(w.value)))
+    return "power" if nm.is_small_integer(k) else "general"
 
 
 def _call(src: _Source, op: Op) -> None:

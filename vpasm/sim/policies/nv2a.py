@@ -174,10 +174,11 @@ def abs(x: np.float32) -> np.float32:  # noqa: A001 -- the instruction's name
 @jit
 def _mul_bits(a: np.float32, b: np.float32) -> np.int32:
     _inline()
-    ab = _daz_bits(_bits(a))
-    bb = _daz_bits(_bits(b))
-    zero = ((ab & _ABS) == 0) | ((bb & _ABS) == 0)
-    p = np.float64(_float(ab)) * np.float64(_float(bb))  # exact: 48 significant bits
+    # A zero or a denormal operand (an exponent field of 0: a zero after DAZ) gives +0 by the
+    # zero rule, so the product needs no DAZ of its own: for every other operand DAZ is the
+    # identity. (Half the work of DAZ-ing both operands first; same bits.)
+    zero = ((_bits(a) & _EXP_MASK) == 0) | ((_bits(b) & _EXP_MASK) == 0)
+    p = np.float64(a) * np.float64(b)  # exact: 48 significant bits
     r = _finish(p)  # (computed first: a select of two plain values keeps the loop vector)
     return np.int32(0) if zero else r
 

@@ -2,7 +2,8 @@
 ``make bench`` after the pytest-benchmark suite.
 
 Every configuration runs once per round, round after round, so a noisy shared machine slows
-them alike; the medians and their ratios are what to read. Printed:
+them alike; the medians and their ratios are what to read (and, where other work on the
+machine stretches the medians, the best rounds'). Printed:
 
 * the lecture program at specular power 5 under every policy, on one and on all threads, into
   reused ``out=`` buffers, as a fraction of a NumPy copy of the same bytes (the attributes the
@@ -46,25 +47,41 @@ _ARITY = {"DP4": 2, "DP3": 2, "MAD": 3, "MUL": 2, "ADD": 2, "MIN": 2, "MAX": 2, 
 _SCALAR = {"RSQ", "RCP"}
 
 
+#: Opcodes whose second operand is a program parameter (a transform's row, a scale), as in
+#: real programs; the others combine the two results before them.
+_WITH_PARAMETER = {"DP4", "DP3", "MUL"}
+
+
 def program(length: int, seed: int = 22) -> str:
     """A program of ``length`` instructions whose every result reaches an output (each one
-    reads the two before it), so the plan's dead-code elimination keeps all of them."""
+    reads the one before it), so the plan's dead-code elimination keeps all of them. With
+    parameters of magnitude 1/4..1/2 (`parameters`) its values stay in range: no chain of
+    products runs into the denormals, which would time the CPU's microcode, not vpasm."""
     rng = random.Random(seed * 1000 + length)
     ops, weights = list(MIX), list(MIX.values())
     lines = ["!!VP1.0", "MOV R0, v[OPOS];", "MOV R1, v[NRML];"]
     for i in range(2, length - 1):
         op = rng.choices(ops, weights)[0]
         prev = [f"R{(i - 1) % 8}", f"R{(i - 2) % 8}"]
-        srcs = [prev[0], prev[1] if _ARITY[op] > 1 else None, f"c[{rng.randrange(8)}]"]
-        args = [s for s in srcs if s][: _ARITY[op]]
+        param = f"c[{rng.randrange(8)}]"
         if op in _SCALAR:
-            args = [args[0] + ".w"]
-        if op == "MAD":
-            args = [prev[0], f"c[{rng.randrange(8)}]", prev[1]]
+            args = [prev[0] + ".w"]
+        elif op == "MAD":
+            args = [prev[0], param, prev[1]]
+        elif op in _WITH_PARAMETER:
+            args = [prev[0], param]
+        else:
+            args = prev[: _ARITY[op]]
         lines.append(f"{op} R{i % 8}, {', '.join(args)};")
     last = f"R{(length - 2) % 8}"
     lines += [f"MOV o[HPOS], {last};", "END"]
     return "\n".join(lines)
+
+
+def parameters(rng: np.random.Generator) -> np.ndarray:
+    """The generated programs' c[]: magnitudes 1/4..1/2, either sign."""
+    signs = rng.choice(np.array([-1.0, 1.0]), (96, 4))
+    return (signs * rng.uniform(0.25, 0.5, (96, 4))).astype(np.float32)
 
 
 def instructions(src: str) -> int:
@@ -130,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     rng = np.random.default_rng(22)
     pattrs = {"OPOS": rng.uniform(-1, 1, (m, 4)).astype(np.float32),
               "NRML": rng.uniform(-1, 1, (m, 4)).astype(np.float32)}
-    pconst = rng.uniform(-1, 1, (96, 4)).astype(np.float32)
+    pconst = parameters(rng)
     counts: dict[int, int] = {}
     for length in LENGTHS:
         src = program(length)
@@ -146,45 +163,56 @@ def main(argv: list[str] | None = None) -> int:
             job()
             times[key].append(time.perf_counter() - t0)
     med = {k: statistics.median(v) for k, v in times.items()}
+    best = {k: min(v) for k, v in times.items()}
 
-    def rate(key: tuple) -> float:
-        return n / med[key] / 1e6
+    def rate(key: tuple, of: dict[tuple, float] = med) -> float:
+        return n / of[key] / 1e6
 
     print(f"\n## the lecture program against a NumPy copy of the same bytes ({n:,} vertices, "
           f"out= buffers, medians of {args.rounds} interleaved rounds)\n")
     print("| policy | bytes/vertex | threads | M vertices/s | copy M vertices/s | "
-          "fraction of copy |")
+          "fraction of copy | fraction, best rounds |")
+    print("|---|---|---|---|---|---|---|")
+    for policy in names:
+        for t in threads:
+            key, copy = ("lecture", policy, 5.0, t), ("copy", moved[policy], t)
+            r, c = rate(key), rate(copy)
+            fb = rate(key, best) / rate(copy, best)
+            print(f"| {policy} | {moved[policy]} | {t} | {r:.0f} | {c:.0f} | {r / c:.2f} | "
+                  f"{fb:.2f} |")
+    print("\n## LIT at specular power 32 against power 5 (vpasm's exp2/log2 against the power "
+          "multiplied out)\n")
+    print("| policy | threads | power 5 M/s | power 32 M/s | power-32 rate / power-5 rate | "
+          "the same, best rounds |")
     print("|---|---|---|---|---|---|")
     for policy in names:
         for t in threads:
-            r, c = rate(("lecture", policy, 5.0, t)), rate(("copy", moved[policy], t))
-            print(f"| {policy} | {moved[policy]} | {t} | {r:.0f} | {c:.0f} | {r / c:.2f} |")
-    print("\n## LIT at specular power 32 against power 5 (vpasm's exp2/log2 against the power "
-          "multiplied out)\n")
-    print("| policy | threads | power 5 M/s | power 32 M/s | power-32 rate / power-5 rate |")
-    print("|---|---|---|---|---|")
-    for policy in names:
-        for t in threads:
-            p5, p32 = rate(("lecture", policy, 5.0, t)), rate(("lecture", policy, 32.0, t))
-            print(f"| {policy} | {t} | {p5:.0f} | {p32:.0f} | {p32 / p5:.2f} |")
+            k5, k32 = ("lecture", policy, 5.0, t), ("lecture", policy, 32.0, t)
+            p5, p32 = rate(k5), rate(k32)
+            print(f"| {policy} | {t} | {p5:.0f} | {p32:.0f} | {p32 / p5:.2f} | "
+                  f"{best[k5] / best[k32]:.2f} |")
     machine, spec = policies.machine(), policies.default()
     if machine in names and spec in names and machine != spec:
         print(f"\n## compiled {machine} against compiled {spec} (the lecture program)\n")
-        print(f"| threads | {machine} M/s | {spec} M/s | {machine} / {spec} |")
-        print("|---|---|---|---|")
+        print(f"| threads | {machine} M/s | {spec} M/s | {machine} / {spec} | "
+              "the same, best rounds |")
+        print("|---|---|---|---|---|")
         for t in threads:
-            a, b = rate(("lecture", machine, 5.0, t)), rate(("lecture", spec, 5.0, t))
-            print(f"| {t} | {a:.0f} | {b:.0f} | {a / b:.2f} |")
+            ka, kb = ("lecture", machine, 5.0, t), ("lecture", spec, 5.0, t)
+            a, b = rate(ka), rate(kb)
+            print(f"| {t} | {a:.0f} | {b:.0f} | {a / b:.2f} | {best[kb] / best[ka]:.2f} |")
     print(f"\n## cost per instruction per vertex, one thread ({m:,} vertices, generated "
           f"programs of {LENGTHS[0]}..{LENGTHS[-1]} instructions)\n")
-    print("| policy | slope ns/instruction | " + " | ".join(
+    print("| policy | slope ns/instruction | slope, best rounds | " + " | ".join(
         f"{counts[k]} instr. ns/instr." for k in LENGTHS) + " |")
-    print("|---|---|" + "---|" * len(LENGTHS))
+    print("|---|---|---|" + "---|" * len(LENGTHS))
     xs = np.array([counts[k] for k in LENGTHS], float)
     for policy in names:
         per_vertex = np.array([med[("program", policy, k)] / m * 1e9 for k in LENGTHS])
         slope = float(np.polyfit(xs, per_vertex, 1)[0])
-        print(f"| {policy} | {slope:.2f} | " + " | ".join(
+        fastest = np.array([best[("program", policy, k)] / m * 1e9 for k in LENGTHS])
+        slope_best = float(np.polyfit(xs, fastest, 1)[0])
+        print(f"| {policy} | {slope:.2f} | {slope_best:.2f} | " + " | ".join(
             f"{v / x:.2f}" for v, x in zip(per_vertex, xs, strict=True)) + " |")
     return 0
 

@@ -378,20 +378,23 @@ def _lit(src: _Source, op: Op) -> None:
     policy's own ``int_power``), or, with a constant base too, folded. Otherwise one call of
     the policy's ``lit``."""
     x, y, w = op.args
-    if not isinstance(w, Const) or not all(src.policy.has(p) for p in _LIT_PARTS):
+    kind = _lit_inline(src, op)
+    if kind is None:
         _call(src, op)
         return
+    assert isinstance(w, Const)
     zero, one = src.zero, src.one
     ly, lz = (f"b{b}" for b in op.outs)
     src.line(f"{ly} = {src.fn('lit_y')}({src.val(x)})")
-    if isinstance(y, Const):  # the power depends on the constants only: LIT at x = 1 has it
+    if kind == "folded":  # the power depends on the constants only: LIT at x = 1 has it
+        assert isinstance(y, Const)
         power = src.const(src.policy.array.lit(src.dtype.type(1.0), y.value, w.value)[1])
         src.line(f"{lz} = {power} if {ly} > {zero} else {zero}")
         return
     k = float(common.lit_clamp(src.dtype.type(w.value)))
     base = f"{lz}_p0"
     src.line(f"{base} = {src.fn('lit_base')}({src.val(y)})")
-    if not nm.is_small_integer(k):
+    if kind == "general":
         # Computed for every vertex, then selected: a conditional call would keep LLVM from
         # vectorising the loop (its table reads cannot be predicated).
         src.line(f"{lz}_g = {src.fn('lit_general')}({base}, {src.val(w)})")

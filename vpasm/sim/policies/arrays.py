@@ -34,23 +34,23 @@ def quiet() -> np.errstate:
     return np.errstate(all="ignore")
 
 
-def _loop_source(policy: Policy, ops: Sequence[str]) -> str:
-    """One module of loops, one per operation: ``o0[i], ... = OP(C(a0[i]), ...)``."""
-    fn_module = policy.arithmetic.__name__
-    lines = [f'"""vpasm array loops of the {policy.name} policy (vpasm.sim.policies.arrays)."""',
-             f"# sources {jitcache.source_key()}", f"import {fn_module} as P", "",
-             "_C = P.OPS['condition']"]
-    for op in ops:
-        lines.append(f"_{op} = P.OPS[{op!r}]")
-    for op in ops:
-        k, m = ARITY[op], OUTPUTS.get(op, 1)
-        args = [f"a{j}" for j in range(k)]
-        outs = [f"o{j}" for j in range(m)]
-        reads = ", ".join(f"_C(a{j}[i])" if op != "condition" else f"a{j}[i]" for j in range(k))
-        lines += ["", "", f"def {op}({', '.join(args + outs)}):",
-                  "    for i in range(o0.shape[0]):",
-                  f"        {', '.join(f'{o}[i]' for o in outs)} = _{op}({reads})"]
-    return "\n".join([*lines, ""])
+def _loop_source(policy: Policy, op: str, scalars: tuple[bool, ...]) -> str:
+    """The loop of one operation, ``o0[i], ... = OP(C(a0[i]), ...)``, with the operands marked
+    in ``scalars`` (0-d values: a constant register component) read once before it. Every
+    array is contiguous, so LLVM sees unit strides and vectorises the loop."""
+    k, m = ARITY[op], OUTPUTS.get(op, 1)
+    cond = "" if op == "condition" else "_C"
+    args = [f"a{j}" for j in range(k)]
+    outs = [f"o{j}" for j in range(m)]
+    pre = [f"    s{j} = {cond}(a{j}[0])" for j in range(k) if scalars[j]]
+    reads = ", ".join(f"s{j}" if scalars[j] else f"{cond}(a{j}[i])" for j in range(k))
+    return "\n".join([
+        f'"""A vpasm array loop of the {policy.name} policy (vpasm.sim.policies.arrays)."""',
+        f"# sources {jitcache.source_key()}", f"import {policy.arithmetic.__name__} as P", "",
+        "_C = P.OPS['condition']", f"_F = P.OPS[{op!r}]", "", "",
+        f"def loop({', '.join(args + outs)}):", *pre,
+        "    for i in range(o0.shape[0]):",
+        f"        {', '.join(f'{o}[i]' for o in outs)} = _F({reads})", ""])
 
 
 class Numerics(Arithmetic):
@@ -62,37 +62,32 @@ class Numerics(Arithmetic):
         self.name = policy.name
         self.dtype: np.dtype[Any] = policy.dtype
         self.description = policy.description
-        self._module: Any = None
-        self._cached = False
-        self._loops: dict[str, Any] = {}
+        self._loops: dict[tuple[str, tuple[bool, ...]], Any] = {}
         self._lock = threading.Lock()
 
     def __repr__(self) -> str:
         return f"<Numerics {self.name}>"
 
     # -- the loops ----------------------------------------------------------------------------
-    def _loop(self, op: str) -> Any:
-        fn = self._loops.get(op)
+    def _loop(self, op: str, scalars: tuple[bool, ...]) -> Any:
+        """The compiled loop of ``op`` for operands that are arrays or (``scalars``) 0-d values,
+        generated and compiled once (numba's disk cache keeps it, `jitcache`)."""
+        key = (op, scalars)
+        fn = self._loops.get(key)
         if fn is None:
             with self._lock:
-                if self._module is None:
-                    ops = tuple(o for o in ARITY if self.policy.has(o) and o[:4] != "lit_")
-                    text = _loop_source(self.policy, ops)
-                    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-                    self._module, self._cached = jitcache.module(
-                        f"vpasm_arrays_{self.name}_{digest}", text)
-                fn = self._loops.get(op)
+                fn = self._loops.get(key)
                 if fn is None:
-                    # One signature of strided 1-D arrays: contiguous and broadcast (stride 0)
-                    # operands alike run the one compiled loop.
                     from numba import from_dtype, types
 
+                    text = _loop_source(self.policy, op, scalars)
+                    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+                    mod, cached = jitcache.module(f"vpasm_arrays_{self.name}_{op}_{digest}", text)
                     t = from_dtype(self.dtype)
-                    arg = types.Array(t, 1, "A", readonly=True)
-                    res = types.Array(types.int32 if op == "arl" else t, 1, "A")
+                    arg = types.Array(t, 1, "C", readonly=True)
+                    res = types.Array(types.int32 if op == "arl" else t, 1, "C")
                     sig = types.void(*[arg] * ARITY[op], *[res] * OUTPUTS.get(op, 1))
-                    fn = self._loops[op] = jitcache.njit(getattr(self._module, op),
-                                                         self._cached, sig)
+                    fn = self._loops[key] = jitcache.njit(mod.loop, cached, sig)
         return fn
 
     def apply(self, op: str, *xs: Any, out: Any = None) -> Any:
@@ -100,7 +95,12 @@ class Numerics(Arithmetic):
         arrs = [np.asarray(x, dtype=self.dtype) for x in xs]
         shape = np.broadcast_shapes(*(a.shape for a in arrs))
         size = int(np.prod(shape)) if shape else 1
-        flat = [np.broadcast_to(a, shape).reshape(-1) if shape else a.reshape(1) for a in arrs]
+        # A one-element operand is read once (a constant component); the others are contiguous
+        # 1-D arrays of ``size`` elements (a view where they already are).
+        scalars = tuple(a.size == 1 and size != 1 for a in arrs) if shape else (False,) * len(arrs)
+        flat = [a.reshape(1) if one else np.ascontiguousarray(
+                    np.broadcast_to(a, shape)).reshape(-1) if shape else a.reshape(1)
+                for a, one in zip(arrs, scalars, strict=True)]
         nout = OUTPUTS.get(op, 1)
         dtype = np.int32 if op == "arl" else self.dtype
         given = (out,) if isinstance(out, np.ndarray) else (tuple(out) if out else ())
@@ -111,7 +111,7 @@ class Numerics(Arithmetic):
                 outs.append(g.reshape(-1))  # a view: the loop writes straight into it
             else:
                 outs.append(np.empty(size, dtype))
-        self._loop(op)(*flat, *outs)
+        self._loop(op, scalars)(*flat, *outs)
         results = []
         for k, o in enumerate(outs):
             if given:

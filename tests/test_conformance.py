@@ -226,7 +226,15 @@ def test_every_opcode_is_covered() -> None:
 def test_every_policy_and_backend_is_exercised() -> None:
     params = _params(RUN, BACKENDS)
     seen = {(p.values[1], p.values[2]) for p in params}
+    pinned = {p for v in RUN for per in v["expect"].values() for p in per}
     assert seen == {(b, p) for b in BACKENDS for p in POLICIES
-                    if ONLY_POLICY.get(b, p) == p}
+                    if p in pinned and ONLY_POLICY.get(b, p) == p}
+    # The machine's policy is pinned by the hardware vectors instead (measured bits, which
+    # tests/test_nv2a_hardware.py runs on every tier); every other policy by the run vectors.
+    machine = policies.machine()
+    hardware = [v for v in VECTORS if v.get("kind") == "hardware"]
+    assert set(POLICIES) <= pinned | {machine}
+    assert machine is None or (hardware and all(
+        machine in per for v in hardware for per in v["expect"].values()))
     assert set(XFAIL_LOAD) <= {v["id"] for v in LOAD}
     assert {k[0] for k in XFAIL} <= {v["id"] for v in RUN + STATE}

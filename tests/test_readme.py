@@ -236,7 +236,8 @@ def check_claims(command: str, out: str, d: Path) -> None:
         assert "lecture (scene: lecture_lighting.vp): 12288 vertices" in out
         assert "HPOS" in out and "COL0" in out
     elif sub == "run" and "state_normalize" in command:  # the c[] a state program writes
-        assert "c[32]" in out and "0.6" in out and "0.8" in out  # (3, 0, 4) normalized
+        # (3, 0, 4) normalized: 0.6 and 0.8 as the spec's rounding toward zero gives them
+        assert "c[32]" in out and "0.599999964 0 0.800000012 1" in out, out
     elif sub == "run" and "out.npz" in command:
         with np.load(d / "out.npz") as z:
             assert z["HPOS"].shape == z["COL0"].shape == (768, 4)
@@ -269,6 +270,8 @@ def check_claims(command: str, out: str, d: Path) -> None:
     elif sub == "validate-lighting" and command.split()[2] == "examples/scenes":
         count = len(list((d / "examples" / "scenes").glob("*.toml")))
         assert f"{count} passed, 0 beyond tolerance, 0 could not be validated, of {count}" in out
+    elif sub == "validate-lighting" and "spotlight" in command:  # GL itself, or the equation
+        assert "PASS" in out and "FAIL" not in out, out
     elif sub == "validate-lighting":  # "It passes the lecture program (max error 4.2e-7)"
         claimed = re.search(r"passes the lecture program \(max error ([\d.e-]+)\)", README)
         assert claimed and "PASS" in out

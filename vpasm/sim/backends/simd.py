@@ -304,8 +304,8 @@ class _Linked:
             outs = tuple(dest(b) for b in op.outs)
             if op.step is Step.GATHER:
                 self.steps.append(partial(_into, outs[0], op.fn, args))
-            else:
-                self.steps.append(partial(op.fn, *args, out=outs if len(outs) > 1 else outs[0]))
+            else:  # the policy's compiled loop, bound to this chunk's arrays
+                self.steps.append(plan.numerics.bound(op.step.method, args, outs))
         self.stores = [(o, c, ref(v)) for o, vals in plan.results.items()
                        for c, v in enumerate(vals) if isinstance(v, Buf)]
 

@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import hashlib
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -89,6 +90,30 @@ class Numerics(Arithmetic):
                     sig = types.void(*[arg] * ARITY[op], *[res] * OUTPUTS.get(op, 1))
                     fn = self._loops[key] = jitcache.njit(mod.loop, cached, sig)
         return fn
+
+    def bound(self, op: str, args: Sequence[Any], outs: Sequence[np.ndarray]
+              ) -> Callable[[], Any]:
+        """``op`` over ``args`` into ``outs`` as a call with nothing left to decide: the
+        compiled loop and its arrays, bound once (the NumPy plan runs a chunk as one such call
+        per step). Operands are contiguous arrays of the outputs' length or 0-d values; other
+        shapes get the general `apply`."""
+        n = len(outs[0])
+        flat, scalars = [], []
+        for a in args:
+            a = np.asarray(a)
+            if a.ndim == 0 and n != 1:
+                flat.append(np.asarray(self.policy.dtype.type(a)).reshape(1))
+                scalars.append(True)
+            elif (a.ndim == 1 and len(a) == n and a.dtype == self.dtype
+                  and a.flags.c_contiguous):
+                flat.append(a)
+                scalars.append(False)
+            else:
+                return partial(self.apply, op, *args, out=tuple(outs) if len(outs) > 1
+                               else outs[0])
+        if not all(o.flags.c_contiguous and o.ndim == 1 for o in outs):
+            return partial(self.apply, op, *args, out=tuple(outs) if len(outs) > 1 else outs[0])
+        return partial(self._loop(op, tuple(scalars)), *flat, *outs)
 
     def apply(self, op: str, *xs: Any, out: Any = None) -> Any:
         """Operation ``op`` of the policy over the elements of ``xs`` (broadcast)."""

@@ -202,7 +202,12 @@ def test_require_names_the_fastest_row_meeting_every_requirement(one_level: Path
     report = _measure(one_level, machine_policy=None)
     choice = tr.choose(report, "pixels=0,levels<=1")
     assert isinstance(choice, tr.Choice)
-    meeting = [r for r in report.rows if r.combination.numerics != "spec"]
+    # The rows whose measured picture meets both (read off their scores, not the chooser):
+    # not spec's (one level at one pixel), nor any other policy that rounds as spec does.
+    meeting = [r for r in report.rows if r.scene is not None and r.scene.pixels == 0
+               and (r.scene.levels or 0) <= 1]
+    assert {r.combination.numerics for r in meeting} >= {"fast", "exact"}
+    assert "spec" not in {r.combination.numerics for r in meeting}
     assert choice.chosen == max(meeting, key=lambda r: r.throughput).combination.label
     spec = next(v for v in choice.verdicts if v.label == "reference spec")
     assert not spec.meets and [(m.metric, m.value) for m in spec.misses] == [("pixels", 1.0)]

@@ -195,3 +195,23 @@ def _json_safe(value: Any) -> Any:
 def json_text(doc: Any) -> str:
     """Strict JSON (see `_json_safe`; ``allow_nan=False`` holds it to that)."""
     return json.dumps(_json_safe(doc), indent=2, allow_nan=False)
+
+
+def cache_folder(name: str) -> Path | None:
+    """vpasm's cache folder ``name``, made if missing: under ``$VPASM_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/vpasm`` or ``~/.cache/vpasm``. None where the cache is off
+    (``VPASM_CACHE_DIR=`` with no value) or the folder cannot be made or written."""
+    env = os.environ.get("VPASM_CACHE_DIR")
+    if env is not None and not env:
+        return None
+    if env:
+        base = Path(env)
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = (Path(xdg) if xdg else Path.home() / ".cache") / "vpasm"
+    folder = base / name
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return folder if os.access(folder, os.W_OK) else None

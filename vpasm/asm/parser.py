@@ -12,11 +12,9 @@ first instruction past the limit (the rest is counted, not parsed); positions co
 
 from __future__ import annotations
 
-import os
 import re
 from functools import lru_cache
 from importlib import resources
-from pathlib import Path
 
 from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
@@ -66,22 +64,10 @@ def _grammar_cache() -> str | bool:
     ``$XDG_CACHE_HOME/vpasm`` or ``~/.cache/vpasm``; ``VPASM_CACHE_DIR=`` with no value: none),
     not lark's default in the shared temp folder, since lark unpickles it. False (no cache)
     where the folder cannot be made or written."""
-    env = os.environ.get("VPASM_CACHE_DIR")
-    if env is not None and not env:
-        return False
-    if env:
-        base = Path(env)
-    else:
-        xdg = os.environ.get("XDG_CACHE_HOME")
-        base = (Path(xdg) if xdg else Path.home() / ".cache") / "vpasm"
-    folder = base / "grammar"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return False
-    if not os.access(folder, os.W_OK):
-        return False
-    return str(folder / "vp.lark-tables")
+    from .._io import cache_folder
+
+    folder = cache_folder("grammar")
+    return str(folder / "vp.lark-tables") if folder is not None else False
 
 
 # What each terminal is called in a message.

@@ -24,6 +24,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from .._io import cache_folder
+
 SIM = Path(__file__).resolve().parent
 
 
@@ -50,20 +52,7 @@ def source_key() -> str:
 
 def cache_dir() -> Path | None:
     """Where compiled code is kept between processes, or None (disk cache off)."""
-    env = os.environ.get("VPASM_CACHE_DIR")
-    if env is not None:
-        if not env:
-            return None
-        base = Path(env)
-    else:
-        xdg = os.environ.get("XDG_CACHE_HOME")
-        base = (Path(xdg) if xdg else Path.home() / ".cache") / "vpasm"
-    folder = base / "kernels"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return None
-    return folder if os.access(folder, os.W_OK) else None
+    return cache_folder("kernels")
 
 
 def module(name: str, text: str) -> tuple[types.ModuleType, bool]:

@@ -90,6 +90,27 @@ def test_spec_kernels_run_on_the_cpu_mode_where_there_is_one_and_restore_it() ->
     assert int(np.asarray(after).view(np.uint32)) == 0xC2CCA8F6, "the caller's mode changed"
 
 
+def test_the_numpy_plan_runs_spec_on_the_cpu_mode_too_with_the_same_bits() -> None:
+    """The NumPy plan's spec adds and multiplies are loops on MXCSR's round-toward-zero mode
+    where the CPU has it (the software rounding was 5x slower: a 0.67 ratio in
+    compare_revisions), emulated when asked: the reference's bits either way, and the caller's
+    thread rounds to nearest afterwards."""
+    from vpasm.sim import policies
+    from vpasm.sim.policies.arrays import of
+
+    spec = of(policies.get("spec"))
+    assert spec.hardware("add") == spec.hardware("mul") == scalar.hardware_mode()
+    assert not spec.hardware("rcp") and not of(policies.get("fast")).hardware("add")
+    attrs, consts = sphere(), LectureLighting().constants()
+    ref = vpasm.run(LECTURE, attrs, consts, numerics="spec", backend="reference")
+    for hardware in (True, False):
+        got = vpasm.run(LECTURE, attrs, consts, numerics="spec", jit="never", threads=1,
+                        hardware_rounding=hardware)
+        assert_same_bits(ref, got)
+    after = np.float32(-2.33) + np.float32(-100.0)
+    assert int(np.asarray(after).view(np.uint32)) == 0xC2CCA8F6, "the caller's mode changed"
+
+
 _SMALL_STACK = """
 import threading
 import numpy as np

@@ -305,7 +305,8 @@ class _Linked:
             if op.step is Step.GATHER:
                 self.steps.append(partial(_into, outs[0], op.fn, args))
             else:  # the policy's compiled loop, bound to this chunk's arrays
-                self.steps.append(plan.numerics.bound(op.step.method, args, outs))
+                self.steps.append(plan.numerics.bound(op.step.method, args, outs,
+                                                      plan.hardware))
         self.stores = [(o, c, ref(v)) for o, vals in plan.results.items()
                        for c, v in enumerate(vals) if isinstance(v, Buf)]
 

@@ -35,23 +35,31 @@ def quiet() -> np.errstate:
     return np.errstate(all="ignore")
 
 
-def _loop_source(policy: Policy, op: str, scalars: tuple[bool, ...]) -> str:
+def _loop_source(policy: Policy, op: str, scalars: tuple[bool, ...],
+                 hardware: bool = False) -> str:
     """The loop of one operation, ``o0[i], ... = OP(C(a0[i]), ...)``, with the operands marked
     in ``scalars`` (0-d values: a constant register component) read once before it. Every
-    array is contiguous, so LLVM sees unit strides and vectorises the loop."""
+    array is contiguous, so LLVM sees unit strides and vectorises the loop. With ``hardware``
+    the loop is the policy's ``HARDWARE_OPS`` one, run on the CPU's round-toward-zero mode
+    (MXCSR, set around the loop and restored after it, as the fused kernels do)."""
     k, m = ARITY[op], OUTPUTS.get(op, 1)
     cond = "" if op == "condition" else "_C"
     args = [f"a{j}" for j in range(k)]
     outs = [f"o{j}" for j in range(m)]
     pre = [f"    s{j} = {cond}(a{j}[0])" for j in range(k) if scalars[j]]
     reads = ", ".join(f"s{j}" if scalars[j] else f"{cond}(a{j}[i])" for j in range(k))
+    table = "HARDWARE_OPS" if hardware else "OPS"
     return "\n".join([
         f'"""A vpasm array loop of the {policy.name} policy (vpasm.sim.policies.arrays)."""',
-        f"# sources {jitcache.source_key()}", f"import {policy.arithmetic.__name__} as P", "",
-        "_C = P.OPS['condition']", f"_F = P.OPS[{op!r}]", "", "",
+        f"# sources {jitcache.source_key()}", f"import {policy.arithmetic.__name__} as P",
+        *(["from vpasm.sim.backends import scalar as S"] if hardware else []), "",
+        "_C = P.OPS['condition']", f"_F = P.{table}[{op!r}]", "", "",
         f"def loop({', '.join(args + outs)}):", *pre,
+        *(["    default = S.get_mxcsr()", "    S.set_mxcsr(S.toward_zero(default))"]
+          if hardware else []),
         "    for i in range(o0.shape[0]):",
-        f"        {', '.join(f'{o}[i]' for o in outs)} = _F({reads})", ""])
+        f"        {', '.join(f'{o}[i]' for o in outs)} = _F({reads})",
+        *(["    S.set_mxcsr(default)"] if hardware else []), ""])
 
 
 class Numerics(Arithmetic):
@@ -63,17 +71,18 @@ class Numerics(Arithmetic):
         self.name = policy.name
         self.dtype: np.dtype[Any] = policy.dtype
         self.description = policy.description
-        self._loops: dict[tuple[str, tuple[bool, ...]], Any] = {}
+        self._loops: dict[tuple[str, tuple[bool, ...], bool], Any] = {}
         self._lock = threading.Lock()
 
     def __repr__(self) -> str:
         return f"<Numerics {self.name}>"
 
     # -- the loops ----------------------------------------------------------------------------
-    def _loop(self, op: str, scalars: tuple[bool, ...]) -> Any:
+    def _loop(self, op: str, scalars: tuple[bool, ...], hardware: bool = False) -> Any:
         """The compiled loop of ``op`` for operands that are arrays or (``scalars``) 0-d values,
-        generated and compiled once (numba's disk cache keeps it, `jitcache`)."""
-        key = (op, scalars)
+        on the CPU's rounding mode with ``hardware`` (see `hardware`), generated and compiled
+        once (numba's disk cache keeps it, `jitcache`)."""
+        key = (op, scalars, hardware)
         fn = self._loops.get(key)
         if fn is None:
             with self._lock:
@@ -81,7 +90,7 @@ class Numerics(Arithmetic):
                 if fn is None:
                     from numba import from_dtype, types
 
-                    text = _loop_source(self.policy, op, scalars)
+                    text = _loop_source(self.policy, op, scalars, hardware)
                     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
                     mod, cached = jitcache.module(f"vpasm_arrays_{self.name}_{op}_{digest}", text)
                     t = from_dtype(self.dtype)
@@ -91,12 +100,25 @@ class Numerics(Arithmetic):
                     fn = self._loops[key] = jitcache.njit(mod.loop, cached, sig)
         return fn
 
-    def bound(self, op: str, args: Sequence[Any], outs: Sequence[np.ndarray]
-              ) -> Callable[[], Any]:
+    def hardware(self, op: str) -> bool:
+        """Whether ``op`` may run on the CPU's own rounding mode: the policy has a
+        ``HARDWARE_OPS`` form of it (spec's add, sub and mul) and this CPU passes the probe
+        (`vpasm.sim.backends.scalar.hardware_mode`). Same bits as the software form, several
+        times faster (the fused kernels make the same choice)."""
+        if not (self.policy.hardware_mode
+                and op in getattr(self.policy.arithmetic, "HARDWARE_OPS", {})):
+            return False
+        from ..backends import scalar
+
+        return scalar.hardware_mode()
+
+    def bound(self, op: str, args: Sequence[Any], outs: Sequence[np.ndarray],
+              hardware: bool = False) -> Callable[[], Any]:
         """``op`` over ``args`` into ``outs`` as a call with nothing left to decide: the
         compiled loop and its arrays, bound once (the NumPy plan runs a chunk as one such call
-        per step). Operands are contiguous arrays of the outputs' length or 0-d values; other
-        shapes get the general `apply`."""
+        per step), on the CPU's rounding mode if ``hardware`` and `hardware` allows it.
+        Operands are contiguous arrays of the outputs' length or 0-d values; other shapes get
+        the general `apply`."""
         n = len(outs[0])
         flat, scalars = [], []
         for a in args:
@@ -113,7 +135,8 @@ class Numerics(Arithmetic):
                                else outs[0])
         if not all(o.flags.c_contiguous and o.ndim == 1 for o in outs):
             return partial(self.apply, op, *args, out=tuple(outs) if len(outs) > 1 else outs[0])
-        return partial(self._loop(op, tuple(scalars)), *flat, *outs)
+        mode = hardware and self.hardware(op)
+        return partial(self._loop(op, tuple(scalars), mode), *flat, *outs)
 
     def apply(self, op: str, *xs: Any, out: Any = None) -> Any:
         """Operation ``op`` of the policy over the elements of ``xs`` (broadcast)."""

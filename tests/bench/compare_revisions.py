@@ -4,7 +4,8 @@ Each revision is checked out in a temporary git worktree; a child process per re
 round runs the lecture program over 1e6 vertices under each policy and tier (median of 7 runs
 after a warm-up, through the public API only, so any two layouts compare) and the rounds
 alternate A, B, B, A, ... so that the machine's drift falls on both. Prints the medians over the
-rounds and their ratios: the before/after table for a change that must not cost speed.
+rounds, the median of the rounds' paired ratios and their spread: the before/after table for a
+change that must not cost speed (``REV REV`` shows the machine's noise).
 """
 
 from __future__ import annotations
@@ -82,13 +83,18 @@ def main() -> None:
             for path in trees.values():
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
                                 str(path)], check=False)
+    # A round runs both revisions back to back, so its ratio is a paired measurement; the
+    # spread of those ratios over the rounds is the noise a verdict must exceed (run a
+    # revision against itself to see this machine's).
     print(f"{'M vertices/s (median of ' + str(args.rounds) + ' rounds)':40} "
-          f"{args.before[:10]:>10} {args.after[:10]:>10} {'ratio':>6}")
+          f"{args.before[:10]:>10} {args.after[:10]:>10} {'ratio':>6} {'rounds lo-hi':>12}")
     for cfg in results["before"][0]:
         b = statistics.median(x[cfg] for x in results["before"])
         a = statistics.median(x[cfg] for x in results["after"])
-        print(f"{cfg:40} {b:10.1f} {a:10.1f} {a / b:6.2f}")
-
+        paired = [y[cfg] / x[cfg] for x, y in zip(results["before"], results["after"],
+                                                  strict=True)]
+        print(f"{cfg:40} {b:10.1f} {a:10.1f} {statistics.median(paired):6.2f} "
+              f"{min(paired):6.2f}-{max(paired):<5.2f}")
 
 if __name__ == "__main__":
     main()

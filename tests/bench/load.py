@@ -117,16 +117,27 @@ class Server:
         self.tmp.cleanup()
 
 
+SLOWEST = 10  # cheap answers kept for the slowest-answers line
+
+
 class Stats:
     def __init__(self) -> None:
         self.lock = threading.Lock()
         self.ms: dict[str, list[float]] = defaultdict(list)
         self.errors: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
+        self.started = time.perf_counter()
+        # (ms, route, seconds into the phase, whether the request opened a connection): the
+        # slowest few say whether a tail is one event (every route at the same moment) or many
+        self.slow: list[tuple[float, str, float, bool]] = []
 
-    def add(self, route: str, ms: float, status: int | str) -> None:
+    def add(self, route: str, ms: float, status: int | str, at: float = 0.0,
+            fresh: bool = False) -> None:
         with self.lock:
             if status == 200:
                 self.ms[route].append(ms)
+                if not route.startswith(("render", "pick")):
+                    self.slow = sorted([*self.slow, (ms, route, at - self.started, fresh)],
+                                       reverse=True)[:SLOWEST]
             else:
                 self.errors[route][str(status)] += 1
 
@@ -138,7 +149,10 @@ class Stats:
                            **({f"p{q}": percentile(ms, q / 100) for q in (50, 95, 99)}
                               if ms else {})}
         done = sum(len(v) for v in self.ms.values())
-        return {"routes": rows, "seconds": seconds, "answered_per_s": done / seconds}
+        slowest = [{"route": r, "ms": ms, "at_s": at, "new_connection": fresh}
+                   for ms, r, at, fresh in self.slow]
+        return {"routes": rows, "seconds": seconds, "answered_per_s": done / seconds,
+                "slowest_cheap": slowest}
 
 
 class Client:
@@ -148,11 +162,14 @@ class Client:
         self.host, self.port = host, port
         self.source = f"127.0.1.{index % 250 + 1}" if host.startswith("127.") else ""
         self.conn: http.client.HTTPConnection | None = None
+        self.connected = False  # whether the last `ask` opened a connection
 
     def ask(self, method: str, path: str, body: Any = None,
             timeout: float = 120.0) -> tuple[int | str, bytes]:
+        self.connected = False
         for attempt in (0, 1):
             if self.conn is None:
+                self.connected = True
                 self.conn = http.client.HTTPConnection(
                     self.host, self.port, timeout=timeout,
                     source_address=(self.source, 0) if self.source else None)
@@ -183,7 +200,7 @@ def timed(stats: Stats, client: Client, route: str, method: str, path: str,
           body: Any = None) -> None:
     t = time.perf_counter()
     status, _ = client.ask(method, path, body)
-    stats.add(route, 1000 * (time.perf_counter() - t), status)
+    stats.add(route, 1000 * (time.perf_counter() - t), status, t, client.connected)
 
 
 def renderer(host: str, port: int, index: int, stop: float, stats: Stats,
@@ -286,6 +303,11 @@ def show(name: str, result: dict[str, Any]) -> None:
                      for k in ("p50", "p95", "p99"))
         errors = ", ".join(f"{n}x {s}" for s, n in row["errors"].items()) or "0"
         print(f"  {route:<12}{row['ok']:>6}{ps}  {errors}")
+    if result["slowest_cheap"]:
+        print("  slowest cheap answers: " + ", ".join(
+            f"{s['route']} {s['ms']:.0f} ms at {s['at_s']:.1f} s"
+            f"{' (new connection)' if s['new_connection'] else ''}"
+            for s in result["slowest_cheap"][:5]))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -49,17 +49,40 @@ def _loop_source(policy: Policy, op: str, scalars: tuple[bool, ...],
     pre = [f"    s{j} = {cond}(a{j}[0])" for j in range(k) if scalars[j]]
     reads = ", ".join(f"s{j}" if scalars[j] else f"{cond}(a{j}[i])" for j in range(k))
     table = "HARDWARE_OPS" if hardware else "OPS"
+    head = [f'"""A vpasm array loop of the {policy.name} policy (vpasm.sim.policies.arrays)."""',
+            f"# sources {jitcache.source_key()}", f"import {policy.arithmetic.__name__} as P",
+            *(["from vpasm.sim.backends import scalar as S"] if hardware else []),
+            "from vpasm.sim.policies import common as K", "",
+            "_C = P.OPS['condition']", f"_F = P.{table}[{op!r}]"]
+    loop = (f"    for i in range(o0.shape[0]):\n"
+            f"        {', '.join(f'{o}[i]' for o in outs)} = _F({reads})")
+    if op == "lit" and scalars == (False, False, True) and all(
+            policy.has(part) for part in LIT_PARTS):
+        # One power for every vertex (a constant w): decided once, before the loop, so that an
+        # integer power's loop vectorises (the policy's lit decides it per element, and its
+        # other branch, exp2/log2's table reads, keeps LLVM from vectorising the loop at all).
+        # The parts are the policy's own, in the order its `common.lit_of` puts them.
+        return "\n".join([
+            *head, "_LY = P.OPS['lit_y']", "_LB = P.OPS['lit_base']",
+            "_LR = P.OPS['lit_round']", "", "",
+            f"def loop({', '.join(args + outs)}):", *pre,
+            "    wc = K.lit_clamp(s2)",
+            "    if not K.small_integer(wc):", "    " + loop.replace("\n", "\n    "),
+            "        return", "    k = int(wc)",
+            "    for i in range(o0.shape[0]):", "        ly = _LY(_C(a0[i]))",
+            "        zero = K.like(ly, 0.0)",
+            "        p = _LR(K.int_power(_LB(_C(a1[i])), k))",
+            "        o0[i], o1[i] = ly, (p if ly > zero else zero)", ""])
     return "\n".join([
-        f'"""A vpasm array loop of the {policy.name} policy (vpasm.sim.policies.arrays)."""',
-        f"# sources {jitcache.source_key()}", f"import {policy.arithmetic.__name__} as P",
-        *(["from vpasm.sim.backends import scalar as S"] if hardware else []), "",
-        "_C = P.OPS['condition']", f"_F = P.{table}[{op!r}]", "", "",
-        f"def loop({', '.join(args + outs)}):", *pre,
+        *head, "", "", f"def loop({', '.join(args + outs)}):", *pre,
         *(["    default = S.get_mxcsr()", "    S.set_mxcsr(S.toward_zero(default))"]
           if hardware else []),
-        "    for i in range(o0.shape[0]):",
-        f"        {', '.join(f'{o}[i]' for o in outs)} = _F({reads})",
-        *(["    S.set_mxcsr(default)"] if hardware else []), ""])
+        loop, *(["    S.set_mxcsr(default)"] if hardware else []), ""])
+
+
+#: The parts of LIT a policy whose power is the spec's states (`common.lit_of`): with them an
+#: array loop (and a kernel, `vpasm.sim.backends.fused`) can decide a constant power once.
+LIT_PARTS = ("lit_y", "lit_base", "lit_general", "lit_round")
 
 
 class Numerics(Arithmetic):

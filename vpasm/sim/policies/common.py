@@ -29,6 +29,7 @@ from .constants import (
     F64_FLT_MIN_BITS,
     F64_INF_BITS,
     FLT_MAX_BITS,
+    INT_POWER_BITS,
     INT_POWER_MAX,
     LIT_POWER_MAX,
     NAN32_BITS,
@@ -173,22 +174,22 @@ def arl(t: Any) -> np.int32:
 @jit
 def int_power(y: Any, k: int) -> Any:
     """y^k for an integer |k| <= INT_POWER_MAX by binary exponentiation in y's type
-    (`int_power_steps`'s sequence): at most eight rounded multiplies and, for k < 0, a
-    division."""
+    (`int_power_steps`'s sequence of rounded multiplies and, for k < 0, a division). Written
+    as a fixed number of rounds whose multiplies are kept or not by selects, so that a loop
+    over vertices with k the same for all of them vectorises (a loop of variable length
+    inside kept LLVM from it: 5x slower on float32); a product a round computes and does not
+    keep changes no bit of the result."""
     always_inline()
     e = abs(k)
-    if e == 0:
-        return like(y, 1.0)
-    result = like(y, 0.0)
+    result = like(y, 1.0)
     have = False
     base = y
-    while e:
-        if e & 1:
-            result = result * base if have else base
-            have = True
+    for _ in range(INT_POWER_BITS):
+        bit = (e & 1) != 0
+        result = (result * base if have else base) if bit else result
+        have = have | bit
         e >>= 1
-        if e:
-            base = base * base
+        base = base * base if e else base
     return like(y, 1.0) / result if k < 0 else result
 
 

@@ -15,6 +15,7 @@ RCC_MAX = np.uint32(0x5F800000).view(np.float32)  # 2^64, NV_vertex_program1_1 ย
 RCC_MIN = np.uint32(0x1F800000).view(np.float32)  # 2^-64
 LIT_POWER_MAX = 128.0 - 1.0 / 256.0  # ยง2.14.1.10.17: the power is clamped to +-(128 - epsilon)
 INT_POWER_MAX = 16  # LIT powers that are integers up to this size are multiplied out
+INT_POWER_BITS = INT_POWER_MAX.bit_length()  # binary exponentiation's rounds for them
 ARL_MIN, ARL_MAX = -256, 256
 
 F0, F1 = np.float32(0.0), np.float32(1.0)

@@ -92,3 +92,35 @@ def test_hardening2_item06_constant_runs_like_attribute(numerics: str, backend: 
     assert bits(out["HPOS"][0]) == hpos
     if numerics == "spec":
         assert hpos == BITS32
+
+
+# float64 NaNs: a signalling one whose payload fits float32, a negative one that does not (its
+# narrowing keeps the top bits, made quiet), a quiet one, and 1.0.
+BITS64 = [0x7FF0000020000000, 0xFFF0000000000123, 0x7FF8000000000000 | (5 << 29),
+          0x3FF0000000000000]
+VALUES64 = np.array(BITS64, dtype=np.uint64).view(np.float64)
+
+
+@pytest.mark.parametrize("numerics", NAMES)
+@pytest.mark.parametrize(("backend", "options"), TIERS, ids=["reference", "plan", "compiled"])
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_hardening2_item06_attributes_keep_nan_bits_on_every_tier(
+        numerics: str, backend: str, options: dict, dtype: type) -> None:
+    """Attributes are not converted before a run (that scan read them twice): each tier
+    converts what it loads, the fused kernels in their own loop. Per-vertex data and a current
+    value of either dtype give the bits the constant table gives (`exact_cast`) on every tier."""
+    values = VALUES32 if dtype == np.float32 else VALUES64
+    src = "!!VP1.0\nMOV o[HPOS], c[0];\nMOV o[COL0], v[3];\nMOV o[COL1], v[4];\nEND"
+    n = 600
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = vpasm.run(src, {3: np.tile(values, (n, 1)), 4: values}, {0: values},
+                        ["HPOS", "COL0", "COL1"], numerics, backend, n, **options)
+        ref = vpasm.run(src, {3: np.tile(values, (n, 1)), 4: values}, {0: values},
+                        ["HPOS", "COL0", "COL1"], numerics, "reference", n)
+    hpos = bits(out["HPOS"][-1])
+    assert hpos == bits(out["COL0"][-1]) == bits(out["COL1"][-1]) == bits(ref["COL0"][0])
+    assert bits(out["COL0"][0]) == hpos
+    if numerics == "spec":  # spec moves data untouched: the given bits, narrowed exactly
+        dt = nm.get("spec").dtype
+        assert hpos == bits(exact_cast(values, dt))

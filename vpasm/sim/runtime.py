@@ -26,7 +26,7 @@ from ..asm.ir import Program, RegFile
 from ..asm.isa import ATTRIB_NAMES, NUM_ATTRIBS, NUM_PARAMS, OUTPUT_INDEX, OUTPUT_NAMES
 from . import numerics as nm
 from . import policies
-from .backends import BACKEND_NAMES, RunInputs, check_options, get_executor
+from .backends import BACKEND_NAMES, RunInputs, check_options, exact_cast, get_executor
 
 ProgramLike = Program | str | bytes
 DEFAULT_ATTRIBUTE = (0.0, 0.0, 0.0, 1.0)
@@ -187,44 +187,6 @@ def _refuse_overflow(a: np.ndarray, what: str, row: str) -> None:
                      f"(largest {np.finfo(np.float32).max:.8g}); write inf for infinity")
 
 
-def exact_cast(a: np.ndarray, dtype: np.dtype[Any] | type) -> np.ndarray:
-    """``a`` (float32 or float64) as ``dtype`` with every NaN's bits kept where ``dtype`` can
-    hold them: float32 -> float64 widens a NaN's payload exactly, a signalling NaN included
-    (the CPU's conversion would set its quiet bit and raise "invalid"), and a float64 NaN whose
-    payload fits float32 narrows exactly; one that does not fit keeps its top payload bits and
-    is made quiet, what a conversion instruction does, but computed here so that no host
-    decides it. Other values convert as NumPy does (round to nearest). ``a`` itself when it
-    already is ``dtype``."""
-    dtype = np.dtype(dtype)
-    if a.dtype == dtype:
-        return a
-    if not a.dtype.isnative:  # a byte swap keeps every bit
-        a = a.astype(a.dtype.newbyteorder("="))
-    with np.errstate(invalid="ignore", over="ignore"):  # NaNs are patched just below
-        r = np.asarray(a.astype(dtype))
-    nan = np.isnan(a)
-    if nan.any():
-        r[nan] = _nan_as(a[nan], dtype)
-    return r
-
-
-def _nan_as(nans: np.ndarray, dtype: np.dtype[Any]) -> np.ndarray:
-    """NaNs (float32 or float64) re-encoded as ``dtype``: sign and payload moved bit for bit
-    (float32's 23 payload bits are float64's top 23)."""
-    if nans.dtype == np.float32 and dtype == np.float64:
-        bits = nans.view(np.uint32).astype(np.uint64)
-        out = (bits >> 31 << 63) | (np.uint64(0x7FF) << 52) | ((bits & 0x7FFFFF) << 29)
-        return out.view(np.float64)
-    if nans.dtype == np.float64 and dtype == np.float32:
-        bits = nans.view(np.uint64)
-        low = bits & np.uint64((1 << 29) - 1)
-        payload = ((bits >> 29) & 0x7FFFFF) | np.where(low != 0, np.uint64(0x400000), 0)
-        out32 = (bits >> 63 << 31) | np.uint64(0x7F800000) | payload
-        return out32.astype(np.uint32).view(np.float32)
-    with np.errstate(invalid="ignore"):  # float16 or wider: no payload to speak of
-        return nans.astype(dtype)
-
-
 def fill_attribute(values: Any, key: object) -> np.ndarray:
     """Check (n, k) per-vertex data or a 1-D current value of k <= 4 components; returned as
     (rows, k) without copying float arrays. Missing components are filled later, the way
@@ -316,8 +278,10 @@ def prepare(program: ProgramLike, attributes: Mapping[int | str, Any] | None = N
     used = set(usage(prog).attributes)
     if prog.position_invariant:
         used.add(0)  # GL computes o[HPOS] from v[OPOS] itself (NV_vertex_program1_1 §2.14.B)
-    attrs = {k: _keep_nans(given[k], policy.dtype) if k in given else
-             np.asarray([DEFAULT_ATTRIBUTE]) for k in sorted(used)}
+    # As given, not converted: each tier converts what it reads with every NaN's bits kept
+    # (`exact_cast`; the fused kernels in their own loads), so no run reads its attributes twice.
+    attrs = {k: given[k] if k in given else np.asarray([DEFAULT_ATTRIBUTE])
+             for k in sorted(used)}
     if outputs is None:
         wanted = tuple(sorted({i.dst.index for i in prog.instructions
                                if i.dst.file is RegFile.OUTPUT}))
@@ -333,16 +297,6 @@ def prepare(program: ProgramLike, attributes: Mapping[int | str, Any] | None = N
                                             policy.dtype))
     return RunInputs(prog, n, attrs, np.ascontiguousarray(table), wanted, policy.name,
                      dict(options or {}))
-
-
-def _keep_nans(a: np.ndarray, dtype: np.dtype[Any]) -> np.ndarray:
-    """Attribute data as it is, unless it holds a NaN and is not of the policy's dtype: then a
-    copy in that dtype made by `exact_cast`, so that no executor's own conversion (which sets a
-    signalling NaN's quiet bit) changes its bits. One reduction finds out (min is NaN exactly
-    when a NaN is there); data of the policy's dtype is never scanned."""
-    if a.dtype == dtype or not a.size or not np.isnan(a.min()):
-        return a
-    return exact_cast(a, dtype)
 
 
 def memory_needed(inputs: RunInputs, backend: str, given: Iterable[int] = ()) -> int:

@@ -42,6 +42,45 @@ class RunInputs:
     options: dict[str, object] = field(default_factory=dict)
 
 
+def exact_cast(a: np.ndarray, dtype: np.dtype[Any] | type) -> np.ndarray:
+    """``a`` (float32 or float64) as ``dtype`` with every NaN's bits kept where ``dtype`` can
+    hold them: float32 -> float64 widens a NaN's payload exactly, a signalling NaN included
+    (the CPU's conversion would set its quiet bit and raise "invalid"), and a float64 NaN whose
+    payload fits float32 narrows exactly; one that does not fit keeps its top payload bits and
+    is made quiet, what a conversion instruction does, but computed here so that no host
+    decides it. Other values convert as NumPy does (round to nearest). ``a`` itself when it
+    already is ``dtype``."""
+    dtype = np.dtype(dtype)
+    if a.dtype == dtype:
+        return a
+    if not a.dtype.isnative:  # a byte swap keeps every bit
+        a = a.astype(a.dtype.newbyteorder("="))
+    with np.errstate(invalid="ignore", over="ignore"):  # NaNs are patched just below
+        r = np.asarray(a.astype(dtype))
+    nan = np.isnan(a)
+    if nan.any():
+        r[nan] = _nan_as(a[nan], dtype)
+    return r
+
+
+def _nan_as(nans: np.ndarray, dtype: np.dtype[Any]) -> np.ndarray:
+    """NaNs (float32 or float64) re-encoded as ``dtype``: sign and payload moved bit for bit
+    (float32's 23 payload bits are float64's top 23)."""
+    if nans.dtype == np.float32 and dtype == np.float64:
+        bits = nans.view(np.uint32).astype(np.uint64)
+        out = (bits >> 31 << 63) | (np.uint64(0x7FF) << 52) | ((bits & 0x7FFFFF) << 29)
+        return out.view(np.float64)
+    if nans.dtype == np.float64 and dtype == np.float32:
+        bits = nans.view(np.uint64)
+        low = bits & np.uint64((1 << 29) - 1)
+        payload = ((bits >> 29) & 0x7FFFFF) | np.where(low != 0, np.uint64(0x400000), 0)
+        out32 = (bits >> 63 << 31) | np.uint64(0x7F800000) | payload
+        return out32.astype(np.uint32).view(np.float32)
+    with np.errstate(invalid="ignore"):  # float16 or wider: no payload to speak of
+        return nans.astype(dtype)
+
+
+
 def full_attribute(values: np.ndarray, policy: Any) -> np.ndarray:
     """(rows, k) raw attribute data -> (rows, 4) of the policy dtype: y, z default to 0 and w to
     1 (§2.14.1.1, VertexAttrib{1,2,3}NV), then the policy's ``condition`` (spec: flush
@@ -49,7 +88,7 @@ def full_attribute(values: np.ndarray, policy: Any) -> np.ndarray:
     rows, k = values.shape
     out = np.zeros((rows, 4), dtype=policy.dtype)
     out[:, 3] = 1.0
-    out[:, :k] = values
+    out[:, :k] = exact_cast(values, out.dtype)
     return np.asarray(policy.condition(out)).reshape(rows, 4)
 
 

@@ -305,7 +305,7 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
     # elsewhere the kernel emulates the rounding, with the same bits.
     policy = plan.numerics.policy
     src = _Source(policy, hardware=plan.hardware and scalar.hardware_mode())
-    raw = f"_condition(np.{src.dtype.name}({{}}))"
+    raw = f"_condition(common.exact_as({{}}, {src.zero}))"  # NaN bits kept (exact_cast)
     for buf, attr, comp in plan.loads:
         src.load(f"b{buf}", raw.format(f"a{attrs.index(attr)}[i, {comp}]"))
     src.ints = {f"b{b}" for b in plan.int_bufs}

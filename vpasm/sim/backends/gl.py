@@ -165,7 +165,7 @@ def execute(inputs: RunInputs) -> dict[int, np.ndarray]:
     for index in glsl.attributes:
         if index not in inputs.attributes:
             raise InputError(f"the program reads attribute v[{index}], which was not given")
-        a = np.asarray(inputs.attributes[index])
+        a = np.asarray(inputs.attributes[index])  # converted by full_attribute, NaN bits kept
         if a.ndim == 1:
             a = a[None, :]
         if a.ndim != 2 or not 1 <= a.shape[1] <= 4 or a.shape[0] not in (1, n):

@@ -39,7 +39,7 @@ from ...asm.semantics import Arithmetic, Machine
 from .. import numerics as nm
 from .. import policies
 from ..policies.arrays import dot_op, dot_operands
-from . import RunInputs, canonical_nans, default_component, gather, parallel
+from . import RunInputs, canonical_nans, default_component, exact_cast, gather, parallel
 from .plan import Buf, Const, Op, Plan, Step, Value
 
 # Vertices per chunk (measured on the lecture program, 2-core x86-64): one thread is fastest
@@ -178,7 +178,7 @@ class Compiler(Arithmetic):
         if comp >= data.shape[1]:  # not given: VertexAttrib{k}NV's 0 or 1 (§2.14.1.1)
             return self.const(default_component(comp))
         if data.shape[0] == 1:  # one current value for every vertex: a constant
-            return self.const(self.n.condition(data[0, comp]))
+            return self.const(self.n.condition(exact_cast(data[:1, comp], self.dt)[0]))
         key = ("attr", index, comp)
         if key not in self.memo:
             buf = self.new_buf()
@@ -313,7 +313,7 @@ class _Linked:
     def run(self, plan: Plan, inputs: RunInputs, start: int, stop: int,
             results: dict[int, np.ndarray]) -> None:
         for dst, attr, comp in self.loads:
-            np.copyto(dst, inputs.attributes[attr][start:stop, comp], casting="same_kind")
+            load(dst, inputs.attributes[attr][start:stop, comp])
             if plan.condition_loads:
                 plan.numerics.apply("condition", dst, out=dst)
         for step in self.steps:
@@ -323,6 +323,15 @@ class _Linked:
         if plan.numerics.policy.canonical_outputs:
             # While the chunk is still in cache: see backends.canonical_nans.
             canonical_nans({o: results[o][start:stop] for o in plan.results})
+
+
+def load(dst: np.ndarray, src: np.ndarray) -> None:
+    """One chunk of an attribute component into its buffer, converted to the policy's dtype
+    with every NaN's bits kept (`exact_cast`: NumPy's conversion would set a signalling NaN's
+    quiet bit). The NaN test reads the chunk just written, still in cache."""
+    np.copyto(dst, src, casting="same_kind")
+    if src.dtype != dst.dtype and np.isnan(dst).any():
+        dst[...] = exact_cast(src, dst.dtype)
 
 
 def _into(dst: np.ndarray, fn: Callable[..., Any], args: tuple[Any, ...]) -> None:

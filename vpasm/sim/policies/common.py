@@ -109,6 +109,39 @@ def _order(x):
     return key64
 
 
+def exact_as(x, like_value):  # (no annotations: numba matches an overload by its signature)
+    """``x`` (float32 or float64) as ``like_value``'s float type with every NaN's sign and
+    payload kept, a signalling NaN's too (the CPU's conversion sets its quiet bit): the fused
+    kernels' attribute loads, as `vpasm.sim.backends.exact_cast` is the other tiers'. A
+    float64 NaN whose payload does not fit float32 keeps its top bits and is made quiet.
+    Other values convert as a cast does (round to nearest). Compiled code only."""
+    raise NotImplementedError("vpasm.sim.policies.common.exact_as is for compiled code")
+
+
+@overload(exact_as)  # (LLVM inlines it; numba-IR inlining of its selects warns)
+def _exact_as(x, like_value):
+    to32 = isinstance(like_value, types.Float) and like_value.bitwidth == 32
+    from32 = isinstance(x, types.Float) and x.bitwidth == 32
+    if to32 == from32:
+        return lambda x, like_value: x
+    if from32:
+        def widen(x, like_value):
+            u = np.uint64(np.uint32(f32_bits(x)))
+            nan = ((u >> np.uint64(31)) << np.uint64(63)) | np.uint64(0x7FF0000000000000) | (
+                (u & np.uint64(0x7FFFFF)) << np.uint64(29))
+            return f64_from_bits(np.int64(nan)) if x != x else np.float64(x)
+        return widen
+
+    def narrow(x, like_value):
+        u = np.uint64(f64_bits(x))
+        low = u & np.uint64((1 << 29) - 1)
+        payload = ((u >> np.uint64(29)) & np.uint64(0x7FFFFF)) | (
+            np.uint64(0x400000) if low != np.uint64(0) else np.uint64(0))
+        nan = ((u >> np.uint64(63)) << np.uint64(31)) | np.uint64(0x7F800000) | payload
+        return f32_from_bits(np.int32(np.uint32(nan))) if x != x else np.float32(x)
+    return narrow
+
+
 # ------------------------------------------------------------------------------- shared pieces
 
 @jit

@@ -43,7 +43,8 @@ def ulp_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """How many float32 steps lie between finite a and b (0 for equal values and for ±0;
     pairs with a non-finite member count 0 here: `compare` judges those)."""
     def key(x: np.ndarray) -> np.ndarray:
-        i = np.asarray(x, dtype=np.float32).view(np.int32).astype(np.int64)
+        with np.errstate(over="ignore"):  # past float32's range: ±Inf, no distance
+            i = np.asarray(x, dtype=np.float32).view(np.int32).astype(np.int64)
         return np.where(i < 0, -(i & 0x7FFFFFFF), i)
     d = np.abs(key(a) - key(b))
     return np.where(np.isfinite(a) & np.isfinite(b), d, 0)  # only finite pairs have a distance

@@ -310,7 +310,8 @@ def _errors(w: Workload, results: list[dict[str, np.ndarray]],
         got = np.concatenate([r[name] for r in results])
         ref = np.concatenate([r[name] for r in exact])
         tol = np.concatenate([a[name] for a in allowed])
-        ref32 = ref.astype(np.float32)
+        with np.errstate(over="ignore"):  # exact's values past float32's range: ±Inf
+            ref32 = ref.astype(np.float32)
         diff, _, _ = compare(got, ref, np.full(got.shape, np.inf))
         ulp = ulp_distance(got, ref32)
         finite_got, finite_ref = np.isfinite(got), np.isfinite(ref32)

@@ -28,9 +28,11 @@ class RunInputs:
     ``attributes`` holds every attribute register the program reads, as the caller gave it:
     an (n, k) array or a (1, k) array (a current value shared by all vertices), 1 <= k <= 4, of
     any float dtype, neither copied nor converted (so a run costs no memory beyond its chunk
-    buffers); `full_attribute` fills the missing components the way VertexAttrib{k}NV does and
-    applies the policy's ``condition``. ``constants`` is (96, 4), already conditioned, of the
-    policy dtype. ``outputs`` are the output register indices to return, in order.
+    buffers); each tier converts what it reads with every NaN's bits kept (`exact_cast`, or
+    the fused kernels' own loads); `full_attribute` fills the missing components the way
+    VertexAttrib{k}NV does and applies the policy's ``condition``. ``constants`` is (96, 4),
+    already conditioned, of the policy dtype. ``outputs`` are the output register indices to
+    return, in order.
     """
 
     program: Program

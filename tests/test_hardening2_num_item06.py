@@ -74,6 +74,18 @@ def test_hardening2_item06_float64_nan_payload_narrows() -> None:
 TIERS = [("reference", {}), ("simd", {"jit": "never"}), ("simd", {"jit": "always"})]
 
 
+def moves(values: np.ndarray, numerics: str, backend: str, options: dict
+          ) -> dict[str, np.ndarray]:
+    """``values`` moved to o[HPOS] from c[0], to o[COL0] from a per-vertex attribute and to
+    o[COL1] from a current value, over 600 vertices, with any NumPy warning an error."""
+    src = "!!VP1.0\nMOV o[HPOS], c[0];\nMOV o[COL0], v[3];\nMOV o[COL1], v[4];\nEND"
+    n = 600
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return vpasm.run(src, {3: np.tile(values, (n, 1)), 4: values}, {0: values},
+                         ["HPOS", "COL0", "COL1"], numerics, backend, n, **options)
+
+
 @pytest.mark.parametrize("numerics", NAMES)
 @pytest.mark.parametrize(("backend", "options"), TIERS, ids=["reference", "plan", "compiled"])
 def test_hardening2_item06_constant_runs_like_attribute(numerics: str, backend: str,
@@ -81,12 +93,7 @@ def test_hardening2_item06_constant_runs_like_attribute(numerics: str, backend: 
     """MOV of the constant gives the same bits as MOV of the same values given as a per-vertex
     attribute or a current value, whatever each policy does with NaNs in its outputs; under
     spec (which moves data untouched) they are the given bits themselves."""
-    src = "!!VP1.0\nMOV o[HPOS], c[0];\nMOV o[COL0], v[3];\nMOV o[COL1], v[4];\nEND"
-    n = 600
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        out = vpasm.run(src, {3: np.tile(VALUES32, (n, 1)), 4: VALUES32}, {0: VALUES32},
-                        ["HPOS", "COL0", "COL1"], numerics, backend, n, **options)
+    out = moves(VALUES32, numerics, backend, options)
     hpos = bits(out["HPOS"][-1])
     assert hpos == bits(out["COL0"][-1]) == bits(out["COL1"][-1])
     assert bits(out["HPOS"][0]) == hpos
@@ -110,14 +117,8 @@ def test_hardening2_item06_attributes_keep_nan_bits_on_every_tier(
     converts what it loads, the fused kernels in their own loop. Per-vertex data and a current
     value of either dtype give the bits the constant table gives (`exact_cast`) on every tier."""
     values = VALUES32 if dtype == np.float32 else VALUES64
-    src = "!!VP1.0\nMOV o[HPOS], c[0];\nMOV o[COL0], v[3];\nMOV o[COL1], v[4];\nEND"
-    n = 600
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        out = vpasm.run(src, {3: np.tile(values, (n, 1)), 4: values}, {0: values},
-                        ["HPOS", "COL0", "COL1"], numerics, backend, n, **options)
-        ref = vpasm.run(src, {3: np.tile(values, (n, 1)), 4: values}, {0: values},
-                        ["HPOS", "COL0", "COL1"], numerics, "reference", n)
+    out = moves(values, numerics, backend, options)
+    ref = moves(values, numerics, "reference", {})
     hpos = bits(out["HPOS"][-1])
     assert hpos == bits(out["COL0"][-1]) == bits(out["COL1"][-1]) == bits(ref["COL0"][0])
     assert bits(out["COL0"][0]) == hpos

@@ -39,8 +39,12 @@ body; int32 rather than int64 because AVX2 has no vector int64-to-double convers
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from numba.core import types
+from numba.extending import intrinsic
 
 from .. import fmath
 from .common import always_inline as _inline
@@ -64,8 +68,9 @@ _TRUNC30 = np.int64(-(1 << 30))  # ... and one more: a 23-bit significand (RSQ)
 _F64_FLT_MIN = np.int64(897 << 52)  # 2^-126
 _F64_2P128 = np.int64(1151 << 52)  # 2^128
 _F64_INF = np.int64(2047 << 52)
-_SHIFTER = 6755399441055744.0  # 1.5 * 2^52
-_SHIFTER_BITS = np.int64(0x4338000000000000)
+_HI_FLT_MIN = np.int32(897 << 20)  # the high words of 2^-126, 2^128 and Inf as float64
+_HI_2P128 = np.int32(1151 << 20)
+_HI_INF = np.int32(2047 << 20)
 #: The adder's window: bits kept below the largest addend's leading bit (2^-28 of it).
 WINDOW_BITS = 28
 _ALIGN_LIMIT = np.int32(31)  # shifting a 29-bit aligned significand by 31 leaves nothing
@@ -80,6 +85,37 @@ LIT_POWER_MAX = float(np.nextafter(np.float32(128.0), np.float32(0.0)))
 LIT_POWER_MIN = -128.0
 #: ARL's address register range (a value past it reads out of range, as Inf and NaN do).
 ARL_MIN, ARL_MAX = -256, 256
+
+
+# --------------------------------------------------------------------------- int32 arithmetic
+# numba types every operation on int32 values as int64 (it widens to the machine integer), so
+# the adder written with Python operators ran in 64-bit lanes: 4 per AVX2 register instead of
+# 8, and vpcmpgtq / vpsrlvq / vpmovsxdq throughout the vector body. These intrinsics emit the
+# i32 instruction itself. Like LLVM's, a shift by 32 or more is undefined: callers cap it.
+
+def _i32_op(name: str, emit: Callable[[Any, Any, Any], Any]) -> Any:
+    def typer(typingctx: Any, a: Any, b: Any) -> Any:
+        if not (isinstance(a, types.Integer) and isinstance(b, types.Integer)):
+            return None
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            x, y = (context.cast(builder, v, t, types.int32)
+                    for v, t in zip(args, signature.args, strict=True))
+            return emit(builder, x, y)
+
+        return types.int32(a, b), codegen
+
+    typer.__name__ = name
+    return intrinsic(typer)
+
+
+_add32 = _i32_op("_add32", lambda b, x, y: b.add(x, y))
+_sub32 = _i32_op("_sub32", lambda b, x, y: b.sub(x, y))
+_and32 = _i32_op("_and32", lambda b, x, y: b.and_(x, y))
+_or32 = _i32_op("_or32", lambda b, x, y: b.or_(x, y))
+_shl32 = _i32_op("_shl32", lambda b, x, y: b.shl(x, y))
+_lshr32 = _i32_op("_lshr32", lambda b, x, y: b.lshr(x, y))
+_ashr32 = _i32_op("_ashr32", lambda b, x, y: b.ashr(x, y))
 
 
 @jit
@@ -173,14 +209,24 @@ def abs(x: np.float32) -> np.float32:  # noqa: A001 -- the instruction's name
 
 @jit
 def _mul_bits(a: np.float32, b: np.float32) -> np.int32:
+    """MUL's bits: the exact float64 product cut to a 24-bit significand, in range as it is,
+    checked against the float32 range on its high word (int32 lanes, where the same checks
+    on the 64-bit magnitude took 64-bit compares and packs)."""
     _inline()
     # A zero or a denormal operand (an exponent field of 0: a zero after DAZ) gives +0 by the
     # zero rule, so the product needs no DAZ of its own: for every other operand DAZ is the
-    # identity. (Half the work of DAZ-ing both operands first; same bits.)
-    zero = ((_bits(a) & _EXP_MASK) == 0) | ((_bits(b) & _EXP_MASK) == 0)
-    p = np.float64(a) * np.float64(b)  # exact: 48 significant bits
-    r = _finish(p)  # (computed first: a select of two plain values keeps the loop vector)
-    return np.int32(0) if zero else r
+    # identity.
+    zero = (_and32(_bits(a), _EXP_MASK) == 0) | (_and32(_bits(b), _EXP_MASK) == 0)
+    u = fmath.f64_bits(np.float64(a) * np.float64(b)) & _TRUNC29  # exact: 48 bits, then cut
+    f = np.float32(fmath.f64_from_bits(u))  # exact from 2^-126 to FLT_MAX
+    rb = _bits(f)
+    hi = _and32(u >> 32, _ABS)  # the magnitude's sign-exponent word: 2^-126 is 0x38100000
+    sign = _and32(rb, _SIGN)
+    rb = sign if hi < _HI_FLT_MIN else rb
+    rb = _or32(sign, _FLT_MAX) if ((hi >= _HI_2P128) & (hi < _HI_INF)) else rb
+    # A NaN operand's product is a quiet NaN (IEEE 754 6.2), whose quiet bit survives the cut.
+    rb = _NAN if f != f else rb
+    return np.int32(0) if zero else rb
 
 
 @jit
@@ -202,121 +248,94 @@ def dst_y(a: np.float32, b: np.float32) -> np.float32:
 # --------------------------------------------------------------------------- the adder
 
 @jit
-def _exact_f64(s: np.int64) -> np.float64:
-    """An integer below 2^51 in magnitude as a float64, by the 1.5 * 2^52 trick: int64 and
-    float64 additions only, which vectorise on AVX2 (its int64-to-double conversion does
-    not)."""
+def _exponent(b: np.int32) -> np.int32:
+    """The biased exponent field of float32 bits (255: Inf or NaN; 0: a zero or a denormal)."""
     _inline()
-    return fmath.f64_from_bits(np.int64(s) + _SHIFTER_BITS) - _SHIFTER
+    return _and32(_lshr32(b, 23), 0xFF)
 
 
 @jit
-def _count_pinf(b: np.int32) -> np.int32:
+def _aligned(b: np.int32, e: np.int32, top: np.int32) -> np.int32:
+    """One addend's signed significand in units of 2^-28 of the largest addend's leading bit
+    (exponent ``top``), cut toward zero: the hidden bit at 2^28 (29 bits), shifted right by the
+    exponent distance, which is capped at 31 (nothing of 29 bits is left; a shift past 31 bits
+    is undefined). An exponent field of 0 reads as a zero (DAZ), whatever the fraction; the sign
+    is applied after the cut, so a negative addend is cut toward zero too."""
     _inline()
-    return np.int32(b == _PINF)
+    m = _shl32(_or32(_and32(b, _FRAC), _HIDDEN), 5)
+    m = m if e != 0 else np.int32(0)
+    d = _sub32(top, e)
+    m = _lshr32(m, d if d < _ALIGN_LIMIT else _ALIGN_LIMIT)
+    return _sub32(0, m) if b < 0 else m
 
 
 @jit
-def _count_ninf(b: np.int32) -> np.int32:
+def _scaled(s: np.int32, top: np.int32) -> np.int32:
+    """The adder's exact sum ``s`` (|s| < 2^31) in units of 2^(top - 155), truncated toward zero
+    to float32 bits: below 2^-126 a zero of its sign, 0 as +0, past FLT_MAX +-FLT_MAX.
+
+    ``s`` goes to float64 (exact; AVX2 converts int32 lanes in a vector), is cut there to a
+    24-bit significand and comes back to float32, exactly: the float32 of the truncated |s|,
+    whose exponent field is then moved by top - 155 in the integer lanes (no 2^k multiply, no
+    64-bit compares)."""
     _inline()
-    return np.int32(b == _NINF)
+    u = fmath.f64_bits(np.float64(s)) & _TRUNC29
+    fb = _bits(np.float32(fmath.f64_from_bits(u)))
+    k = _sub32(top, 155)
+    e = _add32(_exponent(fb), k)  # the result's biased exponent (fb = 0: e = k, see below)
+    sign = _and32(fb, _SIGN)
+    r = _add32(fb, _shl32(k, 23))  # (wraps past the sign only where e is out of range)
+    r = sign if ((e < 1) | (s == 0)) else r
+    return _or32(sign, _FLT_MAX) if e > 254 else r
 
 
 @jit
-def _count_nan(b: np.int32) -> np.int32:
+def _special(b: np.int32, e: np.int32) -> np.float32:
+    """An addend as it counts where some addend is Inf or NaN: itself if it is one, else +0.
+    Summed in IEEE float32 these give what the machine gives (any NaN, or +Inf with -Inf, is a
+    NaN; else the infinity); a finite addend, which could overflow the float sum, is left out."""
     _inline()
-    return np.int32((b & _ABS) > _PINF)
+    return _float(b if e == 255 else np.int32(0))
 
 
 @jit
-def _special(r: np.int32, special: bool, pinf: np.int32, ninf: np.int32, nan: np.int32
-             ) -> np.int32:
-    """The adder's result where an addend is Inf or NaN (counts of each): NaN for a NaN or
-    +Inf with -Inf, else the infinity; ``r`` where there is none."""
+def _result(r: np.int32, top: np.int32, specials: np.float32) -> np.float32:
+    """The adder's result: ``r`` unless an addend is Inf or NaN (``top`` 255), then the sum of
+    the `_special` addends, a NaN as 0x7FFFFFFF."""
     _inline()
-    sr = _PINF if pinf > 0 else _NINF
-    sr = _NAN if (nan + pinf * ninf) > 0 else sr
-    return sr if special else r
-
-
-@jit
-def _shift(d: np.int32) -> np.int32:
-    """An alignment distance, capped where nothing of a 29-bit significand is left (a shift
-    past 31 bits is undefined in LLVM)."""
-    _inline()
-    return _ALIGN_LIMIT if d > _ALIGN_LIMIT else d
+    sr = _NAN if specials != specials else _bits(specials)
+    return _float(sr if top == 255 else r)
 
 
 @jit
 def _sum4(a: np.float32, b: np.float32, c: np.float32, d: np.float32) -> np.float32:
-    """The NV2A adder on up to four addends (pass +0 for an unused one)."""
+    """The NV2A adder on up to four addends (pass +0 for an unused one): every addend aligned to
+    the largest and cut to its 29-bit window, summed exactly (four addends below 2^29: int32),
+    the sum truncated. All in 8 x int32 lanes on AVX2 except the sum's conversion.
+
+    Inf and NaN addends need no work of their own: their exponent field, 255, makes ``top``
+    255, and the finite path's result (nonsense, but defined) is replaced by `_result`."""
     _inline()
-    ba = _daz_bits(_bits(a))
-    bb = _daz_bits(_bits(b))
-    bc = _daz_bits(_bits(c))
-    bd = _daz_bits(_bits(d))
-    # Special values (counted as integers, which keeps the loop a vector): any NaN, or +Inf
-    # with -Inf, is NaN; else an Inf wins.
-    pinf = _count_pinf(ba) + _count_pinf(bb) + _count_pinf(bc) + _count_pinf(bd)
-    ninf = _count_ninf(ba) + _count_ninf(bb) + _count_ninf(bc) + _count_ninf(bd)
-    nan = _count_nan(ba) + _count_nan(bb) + _count_nan(bc) + _count_nan(bd)
-    # Biased exponents of the finite addends (0 for zeros, and for Inf/NaN, decided above).
-    ea = (ba >> 23) & np.int32(0xFF)
-    eb = (bb >> 23) & np.int32(0xFF)
-    ec = (bc >> 23) & np.int32(0xFF)
-    ed = (bd >> 23) & np.int32(0xFF)
-    ea = np.int32(0) if ea == 255 else ea
-    eb = np.int32(0) if eb == 255 else eb
-    ec = np.int32(0) if ec == 255 else ec
-    ed = np.int32(0) if ed == 255 else ed
+    ba, bb, bc, bd = _bits(a), _bits(b), _bits(c), _bits(d)
+    ea, eb, ec, ed = _exponent(ba), _exponent(bb), _exponent(bc), _exponent(bd)
     top = ea if ea > eb else eb
     top2 = ec if ec > ed else ed
     top = top if top > top2 else top2
-    # Significands with the hidden bit, scaled so the largest addend's leading bit is 2^28:
-    # one unit is 2^-28 of that bit; shifting right cuts each addend toward zero to the window.
-    ma = ((ba & _FRAC) | _HIDDEN) << np.int32(5)
-    ma = ma if ea != 0 else np.int32(0)
-    mb = ((bb & _FRAC) | _HIDDEN) << np.int32(5)
-    mb = mb if eb != 0 else np.int32(0)
-    mc = ((bc & _FRAC) | _HIDDEN) << np.int32(5)
-    mc = mc if ec != 0 else np.int32(0)
-    md = ((bd & _FRAC) | _HIDDEN) << np.int32(5)
-    md = md if ed != 0 else np.int32(0)
-    ma = ma >> _shift(top - ea)
-    mb = mb >> _shift(top - eb)
-    mc = mc >> _shift(top - ec)
-    md = md >> _shift(top - ed)
-    s = ((-ma if ba < 0 else ma) + (-mb if bb < 0 else mb)
-         + (-mc if bc < 0 else mc) + (-md if bd < 0 else md))
-    # The exact sum: |s| < 2^31 units of 2^(top - 155) (four addends below 2^29: int32 lanes,
-    # which AVX2 converts to float64 in a vector), exact in float64; then truncated.
-    r = _finish(_exact_f64(s) * _pow2(np.int64(top) - 155))
-    return _float(_special(r, (pinf + ninf + nan) > 0, pinf, ninf, nan))
+    s = _add32(_add32(_aligned(ba, ea, top), _aligned(bb, eb, top)),
+               _add32(_aligned(bc, ec, top), _aligned(bd, ed, top)))
+    specials = (_special(ba, ea) + _special(bb, eb)) + (_special(bc, ec) + _special(bd, ed))
+    return _result(_scaled(s, top), top, specials)
 
 
 @jit
 def _sum2(a: np.float32, b: np.float32) -> np.float32:
     """`_sum4` of two addends, written out for ADD and MAD (half the work)."""
     _inline()
-    ba = _daz_bits(_bits(a))
-    bb = _daz_bits(_bits(b))
-    ea = (ba >> 23) & np.int32(0xFF)
-    eb = (bb >> 23) & np.int32(0xFF)
-    special = (ea == 255) | (eb == 255)
-    ea = np.int32(0) if ea == 255 else ea
-    eb = np.int32(0) if eb == 255 else eb
+    ba, bb = _bits(a), _bits(b)
+    ea, eb = _exponent(ba), _exponent(bb)
     top = ea if ea > eb else eb
-    ma = ((ba & _FRAC) | _HIDDEN) << np.int32(5)
-    ma = ma if ea != 0 else np.int32(0)
-    mb = ((bb & _FRAC) | _HIDDEN) << np.int32(5)
-    mb = mb if eb != 0 else np.int32(0)
-    ma = ma >> _shift(top - ea)
-    mb = mb >> _shift(top - eb)
-    s = (-ma if ba < 0 else ma) + (-mb if bb < 0 else mb)
-    r = _finish(_exact_f64(s) * _pow2(np.int64(top) - 155))
-    return _float(_special(r, special, _count_pinf(ba) + _count_pinf(bb),
-                           _count_ninf(ba) + _count_ninf(bb),
-                           _count_nan(ba) + _count_nan(bb)))
+    s = _add32(_aligned(ba, ea, top), _aligned(bb, eb, top))
+    return _result(_scaled(s, top), top, _special(ba, ea) + _special(bb, eb))
 
 
 @jit

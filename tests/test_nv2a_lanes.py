@@ -10,7 +10,8 @@ the edge values (+-0, +-Inf, quiet and signalling NaNs of either sign, the small
 denormal, FLT_MIN, FLT_MAX, 1), operands whose exponents are 0..40 apart, cancelling pairs and
 products at the flush and overflow boundaries, each operand drawn from these sets on its own.
 
-``VPASM_LANES_N`` sets the operands per set (default 2^18; the branch was checked with 2^24).
+``VPASM_LANES_N`` sets the operands per set (default 2^18) and ``VPASM_LANES_SEED`` the seed
+(default 0); the branch was checked with 2^22 operands per set under seeds 0..3.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from vpasm.sim import fmath
 from vpasm.sim.policies import nv2a as na
 
 N = int(os.environ.get("VPASM_LANES_N", str(1 << 18)))
+SEED = int(os.environ.get("VPASM_LANES_SEED", "0"))
 jit = numba.njit(cache=False, nogil=True, error_model="numpy")
 
 # --------------------------------------------------------------------------- the old model
@@ -339,7 +341,7 @@ def _report(op: str, x: np.ndarray, bad: np.ndarray) -> str:
 @pytest.mark.parametrize("op", sorted(OPS))
 def test_same_bits_as_the_old_model(op: str, kind: str) -> None:
     k = OPS[op][0]
-    rng = np.random.default_rng([22, k, SETS.index(kind)])
+    rng = np.random.default_rng([22, k, SETS.index(kind), SEED])
     x = operands(rng, N, k, kind)
     bad = differences(op, x)
     assert bad.size == 0, _report(op, x, bad)
@@ -358,7 +360,7 @@ def test_every_pair_of_edge_values(op: str) -> None:
 def test_the_sets_reach_every_case() -> None:
     """The operand sets are not vacuous: among DP4's results there are NaNs, infinities,
     +-FLT_MAX, +0 from a cancellation, flushed zeros of both signs and ordinary values."""
-    rng = np.random.default_rng(23)
+    rng = np.random.default_rng([23, SEED])
     seen: set[int] = set()
     out = np.empty(N, np.float32)
     for kind in SETS:

@@ -33,7 +33,15 @@ What the machine does (each rule is pinned by a record; spec/ISA.md, "`spec` (th
 
 Performance: the adder works on int32 significands (each below 2^29 after alignment, the sum of
 four below 2^31) and converts once to float64 (exact) for the final truncation, no branch in its
-body; int32 rather than int64 because AVX2 has no vector int64-to-double conversion.
+body. numba types every int32 operation as int64, so the integer work is written with the
+``_*32`` intrinsics below, which emit i32 instructions: in a kernel's vector body these are 8
+lanes per AVX2 register (vpsrlvd, vpcmpgtd), not 4 (vpsrlvq, vpcmpgtq and packs). MUL's product
+is float64 (exact), its range checks on the float64's high word in int32 lanes. Measured
+(issue 22, AMD EPYC Zen 3, one thread, side by side with the int64 version): the lecture program
+without its LIT 63 -> 29 ns per vertex (spec: 11), with it 102 -> 66 (LIT's exp2/log2 are
+``fmath``'s, scalar). Tried and dropped, slower in the kernels though fewer instructions in an
+isolated loop: the alignment as a float32 multiply by 2^(155 - top) and a truncating conversion;
+a product without MUL's NaN and signed-zero selects for the adder's use.
 """
 
 from __future__ import annotations

@@ -17,6 +17,7 @@ products at the flush and overflow boundaries, each operand drawn from these set
 from __future__ import annotations
 
 import itertools
+import math
 import os
 from collections.abc import Callable
 from typing import Any
@@ -207,6 +208,36 @@ def _old_dp4(a0: Any, a1: Any, a2: Any, a3: Any, b0: Any, b1: Any, b2: Any, b3: 
     return _old_sum4(_old_mul(a0, b0), _old_mul(a1, b1), _old_mul(a2, b2), _old_mul(a3, b3))
 
 
+@jit
+def _old_daz(x: Any) -> Any:
+    return fmath.f32_from_bits(np.int32(_old_daz_bits(fmath.f32_bits(x))))
+
+
+_RCC_LO, _RCC_HI = 2.0 ** -64, 2.0 ** 64
+_TRUNC30 = np.int64(-(1 << 30))
+
+
+@jit
+def _old_rcp(x: Any) -> Any:
+    return fmath.f32_from_bits(np.int32(_old_finish(1.0 / np.float64(_old_daz(x)))))
+
+
+@jit
+def _old_rcc(x: Any) -> Any:
+    v = 1.0 / np.float64(_old_daz(x))
+    m = math.fabs(v)
+    m = _RCC_LO if m < _RCC_LO else (_RCC_HI if m > _RCC_HI else m)
+    return fmath.f32_from_bits(np.int32(_old_finish(math.copysign(m, v))))
+
+
+@jit
+def _old_rsq(x: Any) -> Any:
+    v = 1.0 / math.sqrt(math.fabs(np.float64(_old_daz(x))))
+    u = fmath.f64_bits(v) & _TRUNC30
+    r = _old_finish(fmath.f64_from_bits(u))
+    return fmath.f32_from_bits(np.int32(_NAN if v != v else r))
+
+
 # --------------------------------------------------------------------------- loops
 
 def _loop(fn: Any, k: int) -> Callable[[np.ndarray, np.ndarray], None]:
@@ -223,6 +254,8 @@ OPS: dict[str, tuple[int, Any, Any]] = {
     "add": (2, na.add, _old_add), "sub": (2, na.sub, _old_sub), "mul": (2, na.mul, _old_mul),
     "dst_y": (2, na.dst_y, _old_mul), "mad": (3, na.mad, _old_mad),
     "dp3": (6, na.dp3, _old_dp3), "dph": (7, na.dph, _old_dph), "dp4": (8, na.dp4, _old_dp4),
+    # the ILU's truncation (`_finish`, also EXP's, LOG's and LIT's)
+    "rcp": (1, na.rcp, _old_rcp), "rcc": (1, na.rcc, _old_rcc), "rsq": (1, na.rsq, _old_rsq),
 }
 _LOOPS: dict[str, tuple[Any, Any]] = {}
 
@@ -347,7 +380,35 @@ def test_same_bits_as_the_old_model(op: str, kind: str) -> None:
     assert bad.size == 0, _report(op, x, bad)
 
 
-@pytest.mark.parametrize("op", ["add", "sub", "mul", "mad"])
+@jit
+def _finish_loop(fn: Any, v: np.ndarray, out: np.ndarray) -> None:
+    for i in range(v.shape[0]):
+        out[i] = fn(v[i])
+
+
+def test_finish_on_float64_patterns() -> None:
+    """`_finish` (every ILU result goes through it) against the old one on float64 bit patterns:
+    uniform ones, and ones around 2^-126, 2^128, FLT_MAX, the infinities and NaNs."""
+    rng = np.random.default_rng([24, SEED])
+    uniform = rng.integers(-(1 << 63), (1 << 63) - 1, size=N, dtype=np.int64)
+    edges = np.array([0, 897, 896, 1150, 1151, 1152, 2046, 2047], dtype=np.int64)
+    near = ((rng.integers(0, 2, size=N, dtype=np.int64) << 63)
+            | (edges[rng.integers(0, edges.size, size=N)] << 52)
+            | rng.integers(0, 1 << 52, size=N, dtype=np.int64))
+    fmax = np.int64(0x47EFFFFFE0000000) + rng.integers(-(1 << 31), 1 << 31, size=N)
+    for v in (uniform, near, fmax):
+        x = v.view(np.float64)
+        a = np.empty(N, np.int32)
+        b = np.empty(N, np.int32)
+        _finish_loop(na._finish, x, a)
+        _finish_loop(_old_finish, x, b)
+        bad = np.flatnonzero(a != b)
+        assert bad.size == 0, (f"_finish(0x{v.view(np.uint64)[bad[0]]:016X}): new "
+                               f"0x{a.view(np.uint32)[bad[0]]:08X}, old "
+                               f"0x{b.view(np.uint32)[bad[0]]:08X}")
+
+
+@pytest.mark.parametrize("op", ["add", "sub", "mul", "mad", "rcp", "rcc", "rsq"])
 def test_every_pair_of_edge_values(op: str) -> None:
     """Exhaustive over the edge values (and, for MAD, every third operand of them)."""
     k = OPS[op][0]

@@ -70,12 +70,8 @@ _NINF = np.int32(-0x00800000)  # 0xFF800000
 _NAN = np.int32(0x7FFFFFFF)  # the NaN every NV2A operation makes
 _FLT_MAX = np.int32(0x7F7FFFFF)
 _ONE = np.int32(0x3F800000)
-_ABS64 = np.int64(0x7FFFFFFFFFFFFFFF)
 _TRUNC29 = np.int64(-(1 << 29))  # clears float64's low 29 fraction bits: a 24-bit significand
 _TRUNC30 = np.int64(-(1 << 30))  # ... and one more: a 23-bit significand (RSQ)
-_F64_FLT_MIN = np.int64(897 << 52)  # 2^-126
-_F64_2P128 = np.int64(1151 << 52)  # 2^128
-_F64_INF = np.int64(2047 << 52)
 _HI_FLT_MIN = np.int32(897 << 20)  # the high words of 2^-126, 2^128 and Inf as float64
 _HI_2P128 = np.int32(1151 << 20)
 _HI_INF = np.int32(2047 << 20)
@@ -166,18 +162,26 @@ def _pow2(k: np.int64) -> np.float64:
 
 
 @jit
-def _finish(v: np.float64) -> np.int32:
+def _truncated(v: np.float64) -> np.int32:
     """A float64 value truncated toward zero to a float32's bits: a 24-bit significand; below
-    2^-126 a zero of its sign; a finite value past FLT_MAX +-FLT_MAX; +-Inf kept; NaN
-    0x7FFFFFFF."""
+    2^-126 a zero of its sign; a finite value past FLT_MAX +-FLT_MAX; +-Inf kept; a NaN some
+    NaN (see `_finish`)."""
     _inline()
     u = fmath.f64_bits(v) & _TRUNC29
-    mag = u & _ABS64
-    rb = fmath.f32_bits(np.float32(fmath.f64_from_bits(u)))
-    sign = rb & _SIGN
-    rb = sign if mag < _F64_FLT_MIN else rb
-    rb = (sign | _FLT_MAX) if ((mag >= _F64_2P128) & (mag < _F64_INF)) else rb
-    return _NAN if v != v else rb
+    rb = _bits(np.float32(fmath.f64_from_bits(u)))  # exact from 2^-126 to FLT_MAX
+    # The range checks on the magnitude's high word (2^-126 is 0x38100000), in int32 lanes:
+    # on the 64-bit magnitude they took 64-bit compares and packs.
+    hi = _and32(u >> 32, _ABS)
+    sign = _and32(rb, _SIGN)
+    rb = sign if hi < _HI_FLT_MIN else rb
+    return _or32(sign, _FLT_MAX) if ((hi >= _HI_2P128) & (hi < _HI_INF)) else rb
+
+
+@jit
+def _finish(v: np.float64) -> np.int32:
+    """`_truncated`, with a NaN as 0x7FFFFFFF."""
+    _inline()
+    return _NAN if v != v else _truncated(v)
 
 
 # --------------------------------------------------------------------------- data movement
@@ -217,24 +221,16 @@ def abs(x: np.float32) -> np.float32:  # noqa: A001 -- the instruction's name
 
 @jit
 def _mul_bits(a: np.float32, b: np.float32) -> np.int32:
-    """MUL's bits: the exact float64 product cut to a 24-bit significand, in range as it is,
-    checked against the float32 range on its high word (int32 lanes, where the same checks
-    on the 64-bit magnitude took 64-bit compares and packs)."""
     _inline()
     # A zero or a denormal operand (an exponent field of 0: a zero after DAZ) gives +0 by the
     # zero rule, so the product needs no DAZ of its own: for every other operand DAZ is the
     # identity.
     zero = (_and32(_bits(a), _EXP_MASK) == 0) | (_and32(_bits(b), _EXP_MASK) == 0)
-    u = fmath.f64_bits(np.float64(a) * np.float64(b)) & _TRUNC29  # exact: 48 bits, then cut
-    f = np.float32(fmath.f64_from_bits(u))  # exact from 2^-126 to FLT_MAX
-    rb = _bits(f)
-    hi = _and32(u >> 32, _ABS)  # the magnitude's sign-exponent word: 2^-126 is 0x38100000
-    sign = _and32(rb, _SIGN)
-    rb = sign if hi < _HI_FLT_MIN else rb
-    rb = _or32(sign, _FLT_MAX) if ((hi >= _HI_2P128) & (hi < _HI_INF)) else rb
-    # A NaN operand's product is a quiet NaN (IEEE 754 6.2), whose quiet bit survives the cut.
-    rb = _NAN if f != f else rb
-    return np.int32(0) if zero else rb
+    r = _truncated(np.float64(a) * np.float64(b))  # the product is exact: 48 bits
+    # A NaN operand's product is a quiet NaN (IEEE 754 6.2), whose quiet bit survives the cut:
+    # tested on the float32, a compare in 8 lanes where the float64's takes two and a pack.
+    r = _NAN if _float(r) != _float(r) else r
+    return np.int32(0) if zero else r
 
 
 @jit

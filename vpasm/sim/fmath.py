@@ -22,7 +22,9 @@ Public names (all compiled by numba, with ``cache=True``):
     ``exp2_64(w * log2_64(y))``, the product plain IEEE: what NV_vertex_program gives for
     LIT's power. Special values follow from the two functions: ``0^w`` is +0 for w > 0 and
     +inf for w < 0, ``inf^w`` is +inf for w > 0 and +0 for w < 0, ``y^w`` is NaN for y < 0;
-    ``0^0``, ``inf^0``, ``1^+-inf``, ``1^NaN`` and ``NaN^w`` are NaN.
+    ``0^0``, ``inf^0``, ``1^+-inf``, ``1^NaN`` and ``NaN^w`` are NaN. Of two NaN arguments,
+    which one's payload the result carries is the multiply's operand order, LLVM's choice,
+    which can differ between scalar and vector code (the policies make pow's NaNs canonical).
 ``pow_64_zero_rule(y: float64, w: float64) -> float64``
     The same with the spec's rule ``0 * anything = +0`` for the product (Inf and NaN
     included): ``y^0 = 1`` and ``1^w = 1`` for every y and w (``0^0``, ``inf^0``, ``NaN^0``,
@@ -43,6 +45,14 @@ Public names (all compiled by numba, with ``cache=True``):
 ``always_inline()``
     Called first in a compiled function, marks it for LLVM's always-inliner (a loop that
     keeps a call does not vectorise); `vpasm.sim.backends.scalar` uses it too.
+``vectorize_loop()``
+    Called as the last statement of a loop body, tells LLVM to vectorise that loop
+    (``llvm.loop.vectorize.enable``). Its cost model declines a loop holding ``log2_64`` or
+    a pow unasked ("vectorization is not beneficial": on CPUs without fast gathers, AMD's
+    included, each table read becomes one scalar load per lane), though the lanes run it
+    about twice as fast (Zen 3: ``pow_64_zero_rule`` 35 -> 15 ns per element, ``log2_64``
+    12 -> 6; ``exp2_64`` vectorises unasked). A loop LLVM cannot vectorise (a call, an
+    early exit) gets a "loop not vectorized" warning on stderr when compiled.
 ``ufunc(name) -> numpy.ufunc``
     The NumPy ufunc (``numba.vectorize``) of one of the six functions above, compiled from the
     same Python source with the same signature; also reachable as ``<name>_ufunc``.
@@ -452,7 +462,7 @@ _IMPLEMENTATIONS: dict[str, tuple[Any, str]] = {
     "log2_32": (_log2_32, "float32(float32)"),
 }
 _BIT_CASTS = ("f64_bits", "f64_from_bits", "f32_bits", "f32_from_bits")
-_INTRINSICS = (*_BIT_CASTS, "always_inline")
+_INTRINSICS = (*_BIT_CASTS, "always_inline", "vectorize_loop")
 _DUFUNCS: dict[str, Any] = {}
 _UFUNCS: dict[str, np.ufunc] = {}
 
@@ -488,13 +498,62 @@ def _intrinsics() -> dict[str, Any]:
 
         return types.none(), codegen
 
+    @intrinsic
+    def vectorize_loop(typingctx: Any) -> Any:
+        # Called as the last statement of a loop body, asks LLVM to vectorise that loop
+        # whatever its cost model says (``llvm.loop.vectorize.enable`` on the back edge; the
+        # width is still the cost model's choice among the vector ones). The back edge is the
+        # branch numba ends the current block with, after this call: the block is told to tag
+        # it when it is set (`_BackEdge`).
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            assert not builder.block.is_terminated
+            builder.block.__class__ = _back_edge_block()
+            return context.get_dummy_value()
+
+        return types.none(), codegen
+
     return {
         "always_inline": always_inline,
+        "vectorize_loop": vectorize_loop,
         "f64_bits": cast("f64_bits", types.float64, types.int64),
         "f64_from_bits": cast("f64_from_bits", types.int64, types.float64),
         "f32_bits": cast("f32_bits", types.float32, types.int32),
         "f32_from_bits": cast("f32_from_bits", types.int32, types.float32),
     }
+
+
+_BACK_EDGE: list[type] = []
+
+
+def _back_edge_block() -> type:
+    """An llvmlite ``Block`` whose terminator, when set, gets the loop metadata
+    ``llvm.loop.vectorize.enable`` (for `vectorize_loop`; made once, on first use)."""
+    if not _BACK_EDGE:
+        from llvmlite import ir
+
+        class _BackEdge(ir.Block):
+            @property
+            def terminator(self) -> Any:
+                return self.__dict__.get("_terminator")
+
+            @terminator.setter
+            def terminator(self, term: Any) -> None:
+                self.__dict__["_terminator"] = term
+                if term is not None:
+                    module = self.parent.module
+                    enable = module.add_metadata([
+                        ir.MetaDataString(module, "llvm.loop.vectorize.enable"),
+                        ir.IntType(1)(1)])
+                    # A loop's ID is a node whose first operand is itself: made with a
+                    # stand-in operand unique in the module (add_metadata shares equal
+                    # nodes), then pointed at itself.
+                    stand_in = ir.MetaDataString(module, f"vpasm.loop.{len(module.metadata)}")
+                    loop_id = module.add_metadata([stand_in, enable])
+                    loop_id.operands = (loop_id, enable)
+                    term.set_metadata("llvm.loop", loop_id)
+
+        _BACK_EDGE.append(_BackEdge)
+    return _BACK_EDGE[0]
 
 
 def _lock() -> Any:
@@ -527,8 +586,11 @@ def _build(name: str) -> Any:
                 py, signature = _IMPLEMENTATIONS[name]
                 # The one signature, compiled now (or loaded from numba's disk cache); other
                 # argument types are converted to it. fastmath stays off: no FMA contraction,
-                # no reassociation.
-                names[name] = numba.njit(signature, cache=True, nogil=True, fastmath=False)(py)
+                # no reassociation. error_model="numpy" as the policies' and the kernels' own:
+                # pow_32's division (by m + 1 >= 1.7, never 0) then carries no ZeroDivisionError
+                # branch, which inlined into a loop is an early exit the vectoriser refuses.
+                names[name] = numba.njit(signature, cache=True, nogil=True, fastmath=False,
+                                         error_model="numpy")(py)
         return names[name]
 
 

@@ -82,9 +82,10 @@ class _Item:
     reads: tuple[str, ...]
     writes: tuple[str, ...]
     lines: list[str] = field(default_factory=list)
-    #: Whether LLVM can run the item in vector lanes; one that cannot (a table lookup) gets a
-    #: loop of its own (`_loops`), so that it does not keep the rest of the body scalar.
-    vector: bool = True
+    #: How LLVM takes a loop holding the item (`_kind`): "vector" (vectorised unasked),
+    #: "tables" (reads vpasm's exp2/log2 tables: vectorised when told, `text`) or "scalar"
+    #: (cannot be vectorised). Items of the last two kinds get loops of their own (`_loops`).
+    kind: str = "vector"
 
 
 class _Source:
@@ -120,8 +121,8 @@ class _Source:
         return f"g{next(j for j, c in enumerate(self.columns) if c is column)}"
 
     def begin(self, reads: tuple[str, ...], writes: tuple[str, ...],
-              mode: str | None = None, vector: bool = True) -> None:
-        self.items.append(_Item(mode, reads, writes, vector=vector))
+              mode: str | None = None, kind: str = "vector") -> None:
+        self.items.append(_Item(mode, reads, writes, kind=kind))
 
     def line(self, text: str) -> None:
         self.items[-1].lines.append(text)
@@ -164,22 +165,23 @@ class _Source:
         self.stores.append((target, col))
 
     def _loops(self) -> list[list[_Item]]:
-        """The items in runs of one mode and one kind (vector or scalar): each run becomes a
-        loop over the block. LLVM's loop vectoriser takes a loop whole or not at all, and its
-        cost model refuses one that holds a table lookup of vpasm's exp2/log2 (a gather of
-        float64s, dearer than scalar loads on AVX2); such a step in a loop of its own leaves
-        the loops around it vectorised."""
+        """The items in runs of one mode and one kind (`_kind`): each run becomes a loop over
+        the block. LLVM's loop vectoriser takes a loop whole or not at all, so a step it
+        cannot vectorise in a loop of its own leaves the loops around it vectorised; and the
+        steps reading vpasm's tables, in loops of their own marked for vectorisation, leave
+        the width of the loops around them to the cost model (measured: merged into nv2a's
+        body and marked, the lecture kernel ran 2.6x slower; apart, 1.07x faster)."""
         loops: list[list[_Item]] = []
         mode: str | None = None
-        vector = True
+        kind = "vector"
         for item in self.items:
-            if loops and item.vector == vector and (
+            if loops and item.kind == kind and (
                     item.mode is None or item.mode == mode or mode is None):
                 loops[-1].append(item)
                 mode = mode or item.mode
             else:
                 loops.append([item])
-                mode, vector = item.mode, item.vector
+                mode, kind = item.mode, item.kind
         return loops
 
     def text(self, data_args: list[str]) -> str:
@@ -200,9 +202,17 @@ class _Source:
           packed ops one for one, spec's truncation (`common.rz_finish`) packed float64 and
           int64 bit operations, nv2a's adder packed int32 shifts and blends (the widest:
           about 200 instructions per 8 lanes for a DP4, which is why nv2a stays behind);
-        * the loops of EXP, LOG and a LIT whose power is not multiplied out stay scalar: the
-          cost model declines the gathers of vpasm's exp2/log2 tables; kept apart, they no
-          longer hold the whole body scalar (nv2a's lecture kernel: 4 -> 9 M vertices/s);
+        * a loop holding EXP or a LIT whose power is not multiplied out (nv2a's LIT always)
+          vectorises because it is told to (`fmath.vectorize_loop` as its last statement):
+          unasked, the cost model declines it ("vectorization is not beneficial": without
+          fast gathers, which LLVM grants no AMD CPU, each read of vpasm's exp2/log2 tables
+          becomes an extract, a scalar load and an insert per lane). The reads do cost that,
+          but the rest of exp2/log2 runs 4 lanes wide: on Zen 3 a loop of
+          pow_64_zero_rule went 35 -> 15 ns per element, log2_64 12 -> 6. Same bits: the
+          lanes do the scalar code's IEEE operations, and read the same table entries;
+        * LOG's loop stays scalar, apart: the policies' LOG splits |t| with libm's
+          ``math.frexp`` (`common.log_parts`; nv2a's own), a call and branches the vectoriser
+          cannot take ("Control flow cannot be substituted for a select");
         * the attribute loop and the output loop stay scalar ("cannot identify array
           bounds": AoS rows with a stride known only at run time); they move the bytes a
           copy moves, and ``fast`` runs at the copy's rate with them."""
@@ -230,6 +240,7 @@ class _Source:
         mod = self.policy.arithmetic.__name__
         lines = ['"""A vpasm kernel, generated from a plan (vpasm.sim.backends.fused)."""',
                  f"# sources {jitcache.source_key()}", "import numpy as np", "",
+                 "from vpasm.sim import fmath",
                  "from vpasm.sim.backends import scalar as S",
                  "from vpasm.sim.policies import common", f"import {mod} as P", "",
                  *(f"_{op} = P.OPS[{op!r}]" for op in self.policy.ops),
@@ -258,7 +269,9 @@ class _Source:
             lines += ["        for j in range(m):",
                       *(f"            {c} = {ref(c)}" for c in reads),
                       *(f"            {ln}" for item in items for ln in item.lines),
-                      *(f"            {ref(c)} = {c}" for c in writes)]
+                      *(f"            {ref(c)} = {c}" for c in writes),
+                      *(["            fmath.vectorize_loop()"]
+                        if items[0].kind == "tables" else [])]
             if rz:
                 lines.append("        S.set_mxcsr(default)")
         if self.stores:
@@ -314,7 +327,7 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
         if src.hardware:
             mode = "rz" if op.step.rounds else ("rn" if op.step in _RN_STEPS else None)
         src.begin(tuple(f"b{a.id}" for a in op.args if isinstance(a, Buf)),
-                  tuple(f"b{b}" for b in op.outs), mode, _vectorises(src, op))
+                  tuple(f"b{b}" for b in op.outs), mode, _kind(src, op))
         LOWERING[op.step](src, op)
     outputs = tuple(plan.results)
     canonical = policy.canonical_outputs  # backends.canonical_nans (others: already are)
@@ -332,14 +345,17 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
                         *(f"o{j}" for j in range(len(outputs)))], attrs, outputs)
 
 
-def _vectorises(src: _Source, op: Op) -> bool:
-    """Whether LLVM vectorises a loop holding step ``op``: not EXP or LOG (vpasm's exp2/log2
-    read tables, `vpasm.sim.fmath`), nor a LIT whose power is not multiplied out (`_lit`)."""
-    if op.step in (Step.EXP, Step.LOG):
-        return False
-    if op.step is Step.LIT:
-        return _lit_inline(src, op) in ("folded", "power")
-    return True
+def _kind(src: _Source, op: Op) -> str:
+    """How LLVM takes a loop holding step ``op`` (`_Item.kind`, `_Source.text`): "scalar" for
+    LOG (every policy's LOG calls libm's frexp), "tables" for EXP and a LIT whose power is
+    not multiplied out (`_lit`: vpasm's exp2/log2, `vpasm.sim.fmath`; fast's pow has no
+    table but gains from lanes all the same), else "vector"."""
+    if op.step is Step.LOG:
+        return "scalar"
+    if op.step is Step.EXP or (
+            op.step is Step.LIT and _lit_inline(src, op) not in ("folded", "power")):
+        return "tables"
+    return "vector"
 
 
 def _lit_inline(src: _Source, op: Op) -> str | None:

@@ -52,13 +52,15 @@ def _random64(rng: np.random.Generator, n: int) -> np.ndarray:
     """Random bit patterns (every class), random values in exp2's range, near 1 and float32
     patterns widened."""
     q = n // 4
+    with np.errstate(invalid="ignore"):  # float32 NaN patterns widened
+        f32 = rng.integers(0, 1 << 32, size=q, dtype=np.uint64).astype(np.uint32)
+        widened = f32.view(np.float32).astype(np.float64)
     bits = rng.integers(0, 1 << 63, size=q, dtype=np.int64) * rng.choice([1, -1], size=q)
-    f32 = rng.integers(0, 1 << 32, size=q, dtype=np.uint64).astype(np.uint32)
     return np.concatenate([
         bits.view(np.float64),
         rng.uniform(-1100.0, 1100.0, size=q),
         1.0 + rng.uniform(-2.0 ** -6, 2.0 ** -6, size=q),
-        f32.view(np.float32).astype(np.float64),
+        widened,
     ])
 
 
@@ -152,9 +154,8 @@ _TABLE_PROGRAMS = {
 
 
 def _attributes(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
-    edges = _edges64().astype(np.float32)  # float64 edges: some become +-Inf, +-0
-    with np.errstate(all="ignore"):
-        a = np.concatenate([edges, _random64(rng, n).astype(np.float32)])
+    with np.errstate(all="ignore"):  # float64 edges and patterns: some become +-Inf, +-0
+        a = np.concatenate([_edges64(), _random64(rng, n)]).astype(np.float32)
     a = rng.permutation(np.resize(a, 4 * (a.size // 4))).reshape(-1, 4)
     return {"OPOS": a, "NRML": rng.permutation(a)}
 

@@ -47,12 +47,13 @@ Public names (all compiled by numba, with ``cache=True``):
     keeps a call does not vectorise); `vpasm.sim.backends.scalar` uses it too.
 ``vectorize_loop()``
     Called as the last statement of a loop body, tells LLVM to vectorise that loop
-    (``llvm.loop.vectorize.enable``). Its cost model declines a loop holding ``log2_64`` or
-    a pow unasked ("vectorization is not beneficial": on CPUs without fast gathers, AMD's
-    included, each table read becomes one scalar load per lane), though the lanes run it
-    about twice as fast (Zen 3: ``pow_64_zero_rule`` 35 -> 15 ns per element, ``log2_64``
-    12 -> 6; ``exp2_64`` vectorises unasked). A loop LLVM cannot vectorise (a call, an
-    early exit) gets a "loop not vectorized" warning on stderr when compiled.
+    (``llvm.loop.vectorize.enable``, two vector iterations interleaved). Its cost model
+    declines a loop holding ``log2_64`` or a pow unasked ("vectorization is not beneficial":
+    on CPUs whose gathers LLVM does not count as fast, Zen 3's, each table read becomes one
+    scalar load per lane), though the lanes run it 2-3x as fast (Zen 3:
+    ``pow_64_zero_rule`` 35 -> 11 ns per element, ``log2_64`` 12 -> 6; ``exp2_64`` vectorises
+    unasked). A loop LLVM cannot vectorise (a call, an early exit) gets a "loop not
+    vectorized" warning on stderr when compiled.
 ``ufunc(name) -> numpy.ufunc``
     The NumPy ufunc (``numba.vectorize``) of one of the six functions above, compiled from the
     same Python source with the same signature; also reachable as ``<name>_ufunc``.
@@ -502,9 +503,9 @@ def _intrinsics() -> dict[str, Any]:
     def vectorize_loop(typingctx: Any) -> Any:
         # Called as the last statement of a loop body, asks LLVM to vectorise that loop
         # whatever its cost model says (``llvm.loop.vectorize.enable`` on the back edge; the
-        # width is still the cost model's choice among the vector ones). The back edge is the
-        # branch numba ends the current block with, after this call: the block is told to tag
-        # it when it is set (`_BackEdge`).
+        # width is still the cost model's choice among the vector ones), two vector
+        # iterations interleaved. The back edge is the branch numba ends the current block
+        # with, after this call: the block is told to tag it when it is set (`_BackEdge`).
         def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
             assert not builder.block.is_terminated
             builder.block.__class__ = _back_edge_block()
@@ -541,15 +542,20 @@ def _back_edge_block() -> type:
                 self.__dict__["_terminator"] = term
                 if term is not None:
                     module = self.parent.module
-                    enable = module.add_metadata([
-                        ir.MetaDataString(module, "llvm.loop.vectorize.enable"),
-                        ir.IntType(1)(1)])
+                    # Interleaving two vector iterations gives the long dependent chains of
+                    # exp2/log2 (Horner, double-double sums) a second one to overlap with:
+                    # on Zen 3, pow_64_zero_rule 14.7 -> 10.8 ns per element, exp2_64 4.2 ->
+                    # 4.1 (4 iterations: 9.9 and 4.7, spills). Same operations, same bits.
+                    options = [module.add_metadata([ir.MetaDataString(module, key), value])
+                               for key, value in (
+                                   ("llvm.loop.vectorize.enable", ir.IntType(1)(1)),
+                                   ("llvm.loop.interleave.count", ir.IntType(32)(2)))]
                     # A loop's ID is a node whose first operand is itself: made with a
                     # stand-in operand unique in the module (add_metadata shares equal
                     # nodes), then pointed at itself.
                     stand_in = ir.MetaDataString(module, f"vpasm.loop.{len(module.metadata)}")
-                    loop_id = module.add_metadata([stand_in, enable])
-                    loop_id.operands = (loop_id, enable)
+                    loop_id = module.add_metadata([stand_in, *options])
+                    loop_id.operands = (loop_id, *options)
                     term.set_metadata("llvm.loop", loop_id)
 
         _BACK_EDGE.append(_BackEdge)

@@ -204,11 +204,13 @@ class _Source:
           about 200 instructions per 8 lanes for a DP4, which is why nv2a stays behind);
         * a loop holding EXP or a LIT whose power is not multiplied out (nv2a's LIT always)
           vectorises because it is told to (`fmath.vectorize_loop` as its last statement):
-          unasked, the cost model declines it ("vectorization is not beneficial": without
-          fast gathers, which LLVM grants no AMD CPU, each read of vpasm's exp2/log2 tables
-          becomes an extract, a scalar load and an insert per lane). The reads do cost that,
-          but the rest of exp2/log2 runs 4 lanes wide: on Zen 3 a loop of
-          pow_64_zero_rule went 35 -> 15 ns per element, log2_64 12 -> 6. Same bits: the
+          unasked, the cost model declines it ("vectorization is not beneficial": on a CPU
+          whose gathers LLVM does not count as fast, Zen 3's, each read of vpasm's exp2/log2
+          tables becomes an extract, a scalar load and an insert per lane). The reads do cost that,
+          but the rest of exp2/log2 runs 4 lanes wide: on Zen 3 a loop of pow_64_zero_rule
+          went 35 -> 11 ns per element, log2_64 12 -> 6; in the kernels (one thread, old and
+          new side by side) the lecture program at power 32 went 48 -> 30 ns per vertex under
+          spec, 43 -> 31 under exact, 95 -> 90 under nv2a, EXP 1.7x faster. Same bits: the
           lanes do the scalar code's IEEE operations, and read the same table entries;
         * LOG's loop stays scalar, apart: the policies' LOG splits |t| with libm's
           ``math.frexp`` (`common.log_parts`; nv2a's own), a call and branches the vectoriser

@@ -138,7 +138,7 @@ def test_lanes_give_the_scalar_bits_of_the_power(name: str) -> None:
 
 def test_a_marked_loop_is_vectorised() -> None:
     """log2_64's loop is one LLVM's cost model declines unasked (its table reads): marked, it
-    has a vector body (4 lanes on AVX2, 2 on a generic x86-64)."""
+    has a vector body (8 lanes: `fmath.vectorize_loop`)."""
     loop = _lane_loop("log2_64", 1)
     loop(np.ones(8), np.empty(8))
     assert "vector.body" in loop.inspect_llvm(loop.signatures[0])

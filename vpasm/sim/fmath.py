@@ -47,7 +47,7 @@ Public names (all compiled by numba, with ``cache=True``):
     keeps a call does not vectorise); `vpasm.sim.backends.scalar` uses it too.
 ``vectorize_loop()``
     Called as the last statement of a loop body, tells LLVM to vectorise that loop
-    (``llvm.loop.vectorize.enable``, two vector iterations interleaved). Its cost model
+    (``llvm.loop.vectorize.enable``, 8 lanes wide). Its cost model
     declines a loop holding ``log2_64`` or a pow unasked ("vectorization is not beneficial":
     on CPUs whose gathers LLVM does not count as fast, Zen 3's, each table read becomes one
     scalar load per lane), though the lanes run it 2-3x as fast (Zen 3:
@@ -502,9 +502,8 @@ def _intrinsics() -> dict[str, Any]:
     @intrinsic
     def vectorize_loop(typingctx: Any) -> Any:
         # Called as the last statement of a loop body, asks LLVM to vectorise that loop
-        # whatever its cost model says (``llvm.loop.vectorize.enable`` on the back edge; the
-        # width is still the cost model's choice among the vector ones), two vector
-        # iterations interleaved. The back edge is the branch numba ends the current block
+        # whatever its cost model says (``llvm.loop.vectorize.enable`` on the back edge), 8
+        # lanes wide. The back edge is the branch numba ends the current block
         # with, after this call: the block is told to tag it when it is set (`_BackEdge`).
         def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
             assert not builder.block.is_terminated
@@ -542,14 +541,18 @@ def _back_edge_block() -> type:
                 self.__dict__["_terminator"] = term
                 if term is not None:
                     module = self.parent.module
-                    # Interleaving two vector iterations gives the long dependent chains of
-                    # exp2/log2 (Horner, double-double sums) a second one to overlap with:
-                    # on Zen 3, pow_64_zero_rule 14.7 -> 10.8 ns per element, exp2_64 4.2 ->
-                    # 4.1 (4 iterations: 9.9 and 4.7, spills). Same operations, same bits.
+                    # 8 lanes: two AVX2 vectors of float64 per value, which gives the long
+                    # dependent chains of exp2/log2 (Horner, double-double sums) a second one
+                    # to overlap with. Measured on Zen 3, against the cost model's 4: a loop
+                    # of pow_64_zero_rule 14.7 -> 10.7 ns per element, exp2_64 4.2 -> 4.1;
+                    # spec's lecture kernel at power 32 0.82-0.90x the time, exact's 0.92;
+                    # 16 lanes were slower (spills), and an interleave count, which does the
+                    # same in a plain loop, LLVM ignored in the kernels. Same operations in
+                    # each lane, same bits.
                     options = [module.add_metadata([ir.MetaDataString(module, key), value])
                                for key, value in (
                                    ("llvm.loop.vectorize.enable", ir.IntType(1)(1)),
-                                   ("llvm.loop.interleave.count", ir.IntType(32)(2)))]
+                                   ("llvm.loop.vectorize.width", ir.IntType(32)(8)))]
                     # A loop's ID is a node whose first operand is itself: made with a
                     # stand-in operand unique in the module (add_metadata shares equal
                     # nodes), then pointed at itself.

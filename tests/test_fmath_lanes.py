@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -192,6 +193,42 @@ def test_kernels_with_table_steps_vectorise_and_keep_the_bits(
         assert lowered and "fmath.vectorize_loop()" in lowered.source, policy
         fn = fused.kernel(lowered)
         assert "vector.body" in fn.inspect_llvm(fn.signatures[0]), policy
+    assert "not vectorized" not in capfd.readouterr().err
+
+
+def test_a_lit_whose_power_varies_per_vertex_compiles_without_llvm_warnings(
+        capfd: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    """LIT with its power from a register (a different power per vertex): in the benchmark's
+    64-instruction program, under exact, LLVM could not vectorise the policy's whole LIT when
+    told to, and said so on stderr (six lines); such a loop is left to the cost model. Same
+    bits as the NumPy tier, and nothing on stderr."""
+    import importlib.util
+
+    import vpasm
+    from vpasm.sim.backends import simd
+    from vpasm.sim.runtime import prepare
+
+    path = Path(__file__).parent / "bench" / "interleaved.py"
+    spec = importlib.util.spec_from_file_location("interleaved_bench", path)
+    assert spec and spec.loader
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    src = bench.program(64)
+    assert "LIT R1, R0;" in src
+    monkeypatch.setenv("VPASM_CACHE_DIR", "")  # compile now: LLVM speaks only then
+    simd.forget()
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=(3000, 3)).astype(np.float32)
+    params = bench.parameters(rng)
+    capfd.readouterr()
+    ran = {}
+    for jit in ("always", "never"):
+        run = prepare(vpasm.parse(src), {"OPOS": a, "NRML": a}, params, None,
+                      "exact", options={"threads": 1, "jit": jit})
+        with np.errstate(all="ignore"):
+            ran[jit] = simd.execute(run)
+    assert ran["always"][0].tobytes() == ran["never"][0].tobytes()
+    assert simd.compiled(run).fused
     assert "not vectorized" not in capfd.readouterr().err
 
 

@@ -41,6 +41,7 @@ import numpy as np
 from .. import jitcache, policies
 from .. import numerics as nm
 from ..policies import common
+from ..policies.arrays import LIT_PARTS
 from . import RunInputs, parallel, scalar
 from .plan import Buf, Const, Op, Plan, Step
 
@@ -201,7 +202,8 @@ class _Source:
           every access unit-stride at a constant offset into ``s``; fast's IEEE ops become
           packed ops one for one, spec's truncation (`common.rz_finish`) packed float64 and
           int64 bit operations, nv2a's adder packed int32 shifts and blends (the widest:
-          about 200 instructions per 8 lanes for a DP4, which is why nv2a stays behind);
+          about 220 instructions per 8 lanes for a DP4 with its four products, which is
+          why nv2a stays behind);
         * a loop holding EXP or a LIT whose power is not multiplied out (nv2a's LIT always)
           vectorises because it is told to (`fmath.vectorize_loop` as its last statement):
           unasked, the cost model declines it ("vectorization is not beneficial": on a CPU
@@ -349,10 +351,18 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
 
 def _kind(src: _Source, op: Op) -> str:
     """How LLVM takes a loop holding step ``op`` (`_Item.kind`, `_Source.text`): "scalar" for
-    LOG (every policy's LOG calls libm's frexp), "tables" for EXP and a LIT whose power is
+    LOG (every policy's LOG calls libm's frexp) and for a LIT whose power varies per vertex
+    under a `common.lit_of` policy (below), "tables" for EXP and any other LIT whose power is
     not multiplied out (`_lit`: vpasm's exp2/log2, `vpasm.sim.fmath`; fast's pow has no
     table but gains from lanes all the same), else "vector"."""
     if op.step is Step.LOG:
+        return "scalar"
+    if op.step is Step.LIT and _lit_inline(src, op) is None and all(
+            src.policy.has(p) for p in LIT_PARTS):
+        # A power that varies per vertex under a policy whose LIT picks per element between
+        # the multiplied-out integer power and vpasm's pow (`common.lit_of`): LLVM cannot
+        # always make selects of that (exact's failed), and a loop it was told to vectorise
+        # and could not prints a warning on the user's terminal. Left to the cost model.
         return "scalar"
     if op.step is Step.EXP or (
             op.step is Step.LIT and _lit_inline(src, op) not in ("folded", "power")):
@@ -365,7 +375,7 @@ def _lit_inline(src: _Source, op: Op) -> str | None:
     small integer power, multiplied out), "general" (a constant power, vpasm's pow), or None
     (one call of the policy's ``lit``)."""
     _, y, w = op.args
-    if not isinstance(w, Const) or not all(src.policy.has(p) for p in _LIT_PARTS):
+    if not isinstance(w, Const) or not all(src.policy.has(p) for p in LIT_PARTS):
         return None
     if isinstance(y, Const):
         return "folded"
@@ -386,7 +396,6 @@ def _gather(src: _Source, op: Op) -> None:
              f"np.int32({int(offset)}))")
 
 
-_LIT_PARTS = ("lit_y", "lit_base", "lit_general", "lit_round")
 
 
 def _lit(src: _Source, op: Op) -> None:

@@ -67,20 +67,16 @@ def exact_cast(a: np.ndarray, dtype: np.dtype[Any] | type) -> np.ndarray:
 
 def _nan_as(nans: np.ndarray, dtype: np.dtype[Any]) -> np.ndarray:
     """NaNs (float32 or float64) re-encoded as ``dtype``: sign and payload moved bit for bit
-    (float32's 23 payload bits are float64's top 23)."""
-    if nans.dtype == np.float32 and dtype == np.float64:
-        bits = nans.view(np.uint32).astype(np.uint64)
-        out = (bits >> 31 << 63) | (np.uint64(0x7FF) << 52) | ((bits & 0x7FFFFF) << 29)
-        return out.view(np.float64)
-    if nans.dtype == np.float64 and dtype == np.float32:
-        bits = nans.view(np.uint64)
-        low = bits & np.uint64((1 << 29) - 1)
-        payload = ((bits >> 29) & 0x7FFFFF) | np.where(low != 0, np.uint64(0x400000), 0)
-        out32 = (bits >> 63 << 31) | np.uint64(0x7F800000) | payload
-        return out32.astype(np.uint32).view(np.float32)
+    (float32's 23 payload bits are float64's top 23), by the fused kernels' own conversion
+    (`vpasm.sim.policies.common.exact_as`, over the elements: one statement of the rule)."""
+    if {nans.dtype, dtype} == {np.dtype(np.float32), np.dtype(np.float64)}:
+        from ..policies import common
+
+        out = np.empty(nans.shape, dtype)
+        common.exact_as_into(np.ascontiguousarray(nans).reshape(-1), out.reshape(-1))
+        return out
     with np.errstate(invalid="ignore"):  # float16 or wider: no payload to speak of
         return nans.astype(dtype)
-
 
 
 def full_attribute(values: np.ndarray, policy: Any) -> np.ndarray:

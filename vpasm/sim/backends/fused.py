@@ -396,8 +396,6 @@ def _gather(src: _Source, op: Op) -> None:
              f"np.int32({int(offset)}))")
 
 
-
-
 def _lit(src: _Source, op: Op) -> None:
     """LIT where the power is a compile-time constant and the policy's power is the
     multiplied-out one (it states ``lit_y``, ``lit_base``, ``lit_general`` and ``lit_round``):

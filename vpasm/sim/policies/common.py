@@ -142,6 +142,14 @@ def _exact_as(x, like_value):
     return narrow
 
 
+@jit
+def exact_as_into(a: np.ndarray, out: np.ndarray) -> None:
+    """`exact_as` over the elements of ``a`` into ``out`` (of the other float type): what
+    `vpasm.sim.backends.exact_cast` patches a cast's NaNs with."""
+    for i in range(a.shape[0]):
+        out[i] = exact_as(a[i], out[i])  # (``out[i]`` for its type only)
+
+
 # ------------------------------------------------------------------------------- shared pieces
 
 @jit

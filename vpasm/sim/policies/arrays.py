@@ -61,7 +61,7 @@ def _loop_source(policy: Policy, op: str, scalars: tuple[bool, ...],
         # One power for every vertex (a constant w): decided once, before the loop, so that an
         # integer power's loop vectorises (the policy's lit decides it per element, and its
         # other branch, exp2/log2's table reads, keeps LLVM from vectorising the loop at all).
-        # The parts are the policy's own, in the order its `common.lit_of` puts them.
+        # The integer branch is `common.lit_of`'s own, from the policy's parts.
         return "\n".join([
             *head, "_LY = P.OPS['lit_y']", "_LB = P.OPS['lit_base']",
             "_LR = P.OPS['lit_round']", "", "",
@@ -69,10 +69,9 @@ def _loop_source(policy: Policy, op: str, scalars: tuple[bool, ...],
             "    wc = K.lit_clamp(s2)",
             "    if not K.small_integer(wc):", "    " + loop.replace("\n", "\n    "),
             "        return", "    k = int(wc)",
-            "    for i in range(o0.shape[0]):", "        ly = _LY(_C(a0[i]))",
-            "        zero = K.like(ly, 0.0)",
-            "        p = _LR(K.int_power(_LB(_C(a1[i])), k))",
-            "        o0[i], o1[i] = ly, (p if ly > zero else zero)", ""])
+            "    for i in range(o0.shape[0]):",
+            "        o0[i], o1[i] = K.lit_int_power(_C(a0[i]), _C(a1[i]), k, _LY, _LB, _LR)",
+            ""])
     return "\n".join([
         *head, "", "", f"def loop({', '.join(args + outs)}):", *pre,
         *(["    default = S.get_mxcsr()", "    S.set_mxcsr(S.toward_zero(default))"]

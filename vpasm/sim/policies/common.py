@@ -328,25 +328,36 @@ def lit_base(y: Any) -> Any:
     return abs(like(y, 0.0) if y < 0 else y)
 
 
+@jit
+def lit_int_power(x: Any, y: Any, k: int, lit_y: Any, lit_base: Any, lit_round: Any) -> Any:
+    """LIT's (destination.y, destination.z) for a power that is the integer ``k`` after the
+    clamp (|k| <= INT_POWER_MAX), from a policy's parts (`lit_of`): ``lit_y(x)``, and where it
+    is positive ``lit_round`` of `int_power` of ``lit_base(y)``, else 0. `lit_of`'s LIT takes
+    this branch for such a power; an array loop whose power is one constant calls it alone
+    (`vpasm.sim.policies.arrays`), so that its loop vectorises."""
+    always_inline()
+    ly = lit_y(x)
+    zero = like(ly, 0.0)
+    return ly, (lit_round(int_power(lit_base(y), k)) if ly > zero else zero)
+
+
 def lit_of(lit_y: Any, lit_base: Any, lit_general: Any, lit_round: Any) -> Any:
     """LIT (§2.14.1.10.17) from a policy's four parts, the structure every policy whose power
     is the spec's shares: destination.y = ``lit_y(x)``, and where it is positive
     destination.z = the power of ``lit_base(y)``: an integer power of magnitude up to
     INT_POWER_MAX (after the clamp) multiplied out by `int_power` and rounded by
-    ``lit_round``, any other by ``lit_general`` (which clamps it itself); 0 elsewhere. The
-    same parts let a kernel write a constant power out inline (`vpasm.sim.backends.fused`)."""
-
-    @jit
-    def lit_power(y: Any, w: Any) -> Any:
-        always_inline()
-        wc = lit_clamp(w)
-        return lit_round(int_power(y, int(wc))) if small_integer(wc) else lit_general(y, w)
+    ``lit_round`` (`lit_int_power`), any other by ``lit_general`` (which clamps it itself);
+    0 elsewhere. The same parts let a kernel write a constant power out inline
+    (`vpasm.sim.backends.fused`)."""
 
     @jit
     def lit(x: Any, y: Any, w: Any) -> Any:
         always_inline()
+        wc = lit_clamp(w)
+        if small_integer(wc):
+            return lit_int_power(x, y, int(wc), lit_y, lit_base, lit_round)
         ly = lit_y(x)
         zero = like(ly, 0.0)
-        return ly, (lit_power(lit_base(y), w) if ly > zero else zero)
+        return ly, (lit_general(lit_base(y), w) if ly > zero else zero)
 
     return lit

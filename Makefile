@@ -36,7 +36,7 @@ load: $(STAMP) system-deps
 # minutes a CPU name, kernels compiled cold; the conformance vectors, five more minutes each,
 # stay in the native run); CI runs this.
 NUMERICS_TESTS ?= tests/test_fmath.py tests/test_numerics.py tests/test_fused.py \
-	tests/test_hardening2_num_item06.py
+	tests/test_hardening2_num_item06.py tests/test_lit_wide.py
 CPU_NAMES ?= generic haswell
 test-cpus: $(STAMP)
 	@for cpu in $(CPU_NAMES); do \

@@ -84,9 +84,13 @@ class _Item:
     writes: tuple[str, ...]
     lines: list[str] = field(default_factory=list)
     #: How LLVM takes a loop holding the item (`_kind`): "vector" (vectorised unasked),
-    #: "tables" (reads vpasm's exp2/log2 tables: vectorised when told, `text`) or "scalar"
-    #: (cannot be vectorised). Items of the last two kinds get loops of their own (`_loops`).
+    #: "apart" (the same, but faster in a loop of its own), "tables" (reads vpasm's exp2/log2
+    #: tables: vectorised when told, `text`) or "scalar" (cannot be vectorised). Items of the
+    #: last three kinds get loops of their own (`_loops`).
     kind: str = "vector"
+    #: A local counted in the block (`_Source.count`): the item's loop runs only where it is
+    #: not 0, and may write again locals an earlier loop defined (a fix-up of some lanes).
+    guard: str | None = None
 
 
 class _Source:
@@ -102,6 +106,7 @@ class _Source:
         self.loads: list[str] = []  # raw attribute reads, AoS -> scratch columns
         self.stores: list[tuple[str, str]] = []  # (output element, scratch column or value)
         self.ints: set[str] = set()  # locals that hold A0 (int32)
+        self.counts: list[str] = []  # per-block counters (`count`), 0 at each block's start
         self.columns: list[np.ndarray] = []  # c[] columns read relative to A0: g0, g1, ...
         self.zero, self.one = self.const(0.0), self.const(1.0)
         self.nan = self.const(nm.CANONICAL_NAN)
@@ -122,8 +127,14 @@ class _Source:
         return f"g{next(j for j, c in enumerate(self.columns) if c is column)}"
 
     def begin(self, reads: tuple[str, ...], writes: tuple[str, ...],
-              mode: str | None = None, kind: str = "vector") -> None:
-        self.items.append(_Item(mode, reads, writes, kind=kind))
+              mode: str | None = None, kind: str = "vector", guard: str | None = None) -> None:
+        self.items.append(_Item(mode, reads, writes, kind=kind, guard=guard))
+
+    def count(self, name: str) -> str:
+        """A counter local, set to 0 before each block's loops (a sum over the block's lanes,
+        which LLVM vectorises as a reduction)."""
+        self.counts.append(name)
+        return name
 
     def line(self, text: str) -> None:
         self.items[-1].lines.append(text)
@@ -175,14 +186,16 @@ class _Source:
         loops: list[list[_Item]] = []
         mode: str | None = None
         kind = "vector"
+        guarded = False
         for item in self.items:
-            if loops and item.kind == kind and (
+            if loops and not guarded and item.guard is None and item.kind == kind and (
                     item.mode is None or item.mode == mode or mode is None):
                 loops[-1].append(item)
                 mode = mode or item.mode
             else:
                 loops.append([item])
                 mode, kind = item.mode, item.kind
+            guarded = item.guard is not None  # a guarded loop holds its own item only
         return loops
 
     def text(self, data_args: list[str]) -> str:
@@ -214,6 +227,11 @@ class _Source:
           new side by side) the lecture program at power 32 went 48 -> 30 ns per vertex under
           spec, 43 -> 31 under exact, 95 -> 90 under nv2a, EXP 1.7x faster. Same bits: the
           lanes do the scalar code's IEEE operations, and read the same table entries;
+        * a LIT whose power is a constant integer multiplied out where that decides the
+          policy's answer (`_lit_wide`: spec above 16, nv2a from 2) vectorises unasked in a
+          loop of its own ("apart": merged into nv2a's body loop it made that loop slower),
+          its product's per-block count of undecided lanes an integer reduction; the
+          policy's pow runs, in a loop told to vectorise, only for a block that needs it;
         * LOG's loop stays scalar, apart: the policies' LOG splits |t| with libm's
           ``math.frexp`` (`common.log_parts`; nv2a's own), a call and branches the vectoriser
           cannot take ("Control flow cannot be substituted for a select");
@@ -258,7 +276,8 @@ class _Source:
         if any(item.mode == "rz" for item in self.items):
             lines.append("    default = S.get_mxcsr()")
         lines += [f"    for first in range(start, stop, {BLOCK}):",
-                  f"        m = min({BLOCK}, stop - first)"]
+                  f"        m = min({BLOCK}, stop - first)",
+                  *(f"        {c} = 0" for c in self.counts)]
         if self.loads:
             lines += ["        for j in range(m):", "            i = first + j",
                       *(f"            s[{c * BLOCK} + j] = {e}" for c, e in enumerate(self.loads))]
@@ -268,13 +287,17 @@ class _Source:
                 lines.append("        S.set_mxcsr(S.toward_zero(default))")
             reads = [c for c in crossing if defined_in[c] < n and any(
                 c in item.reads for item in items)]
+            guard = items[0].guard
+            # A guarded loop's writes all go back: they overwrite an earlier loop's values.
             writes = [c for item in items for c in item.writes
-                      if (c in crossing and defined_in[c] == n) or c in outs]
-            lines += ["        for j in range(m):",
-                      *(f"            {c} = {ref(c)}" for c in reads),
-                      *(f"            {ln}" for item in items for ln in item.lines),
-                      *(f"            {ref(c)} = {c}" for c in writes),
-                      *(["            fmath.vectorize_loop()"]
+                      if (c in crossing and (defined_in[c] == n or guard)) or c in outs]
+            pad = "    " if guard else ""
+            lines += [*([f"        if {guard} != 0:"] if guard else []),
+                      f"        {pad}for j in range(m):",
+                      *(f"            {pad}{c} = {ref(c)}" for c in reads),
+                      *(f"            {pad}{ln}" for item in items for ln in item.lines),
+                      *(f"            {pad}{ref(c)} = {c}" for c in writes),
+                      *([f"            {pad}fmath.vectorize_loop()"]
                         if items[0].kind == "tables" else [])]
             if rz:
                 lines.append("        S.set_mxcsr(default)")
@@ -352,9 +375,10 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
 def _kind(src: _Source, op: Op) -> str:
     """How LLVM takes a loop holding step ``op`` (`_Item.kind`, `_Source.text`): "scalar" for
     LOG (every policy's LOG calls libm's frexp) and for a LIT whose power varies per vertex
-    under a `common.lit_of` policy (below), "tables" for EXP and any other LIT whose power is
-    not multiplied out (`_lit`: vpasm's exp2/log2, `vpasm.sim.fmath`; fast's pow has no
-    table but gains from lanes all the same), else "vector"."""
+    under a `common.lit_of` policy (below), "apart" for a LIT multiplied out by `_lit_wide`,
+    "tables" for EXP and any other LIT whose power is not multiplied out (`_lit`: vpasm's
+    exp2/log2, `vpasm.sim.fmath`; fast's pow has no table but gains from lanes all the same),
+    else "vector"."""
     if op.step is Step.LOG:
         return "scalar"
     if op.step is Step.LIT and _lit_inline(src, op) is None and all(
@@ -364,6 +388,11 @@ def _kind(src: _Source, op: Op) -> str:
         # always make selects of that (exact's failed), and a loop it was told to vectorise
         # and could not prints a warning on the user's terminal. Left to the cost model.
         return "scalar"
+    if op.step is Step.LIT and _lit_inline(src, op) == "wide":
+        # Measured (nv2a, the lecture program, one thread): in a loop of its own 27 M
+        # vertices/s; merged into the body loop before it, which LLVM then vectorised worse,
+        # 14 (its pow in a "tables" loop: 21).
+        return "apart"
     if op.step is Step.EXP or (
             op.step is Step.LIT and _lit_inline(src, op) not in ("folded", "power")):
         return "tables"
@@ -372,15 +401,25 @@ def _kind(src: _Source, op: Op) -> str:
 
 def _lit_inline(src: _Source, op: Op) -> str | None:
     """How `_lit` writes LIT out: "folded" (a constant power and base), "power" (a constant
-    small integer power, multiplied out), "general" (a constant power, vpasm's pow), or None
-    (one call of the policy's ``lit``)."""
+    small integer power, multiplied out: the power of a policy that states the parts of
+    `common.lit_of`), "wide" (any other constant integer power, 2 to 127 in magnitude, under a
+    policy that states ``lit_wide``: multiplied out where that decides the policy's answer,
+    `_lit_wide`), "general" (another constant power under a ``lit_of`` policy, vpasm's pow), or
+    None (one call of the policy's ``lit``)."""
     _, y, w = op.args
-    if not isinstance(w, Const) or not all(src.policy.has(p) for p in LIT_PARTS):
+    if not isinstance(w, Const):
         return None
-    if isinstance(y, Const):
+    parts = all(src.policy.has(p) for p in LIT_PARTS)
+    if parts and isinstance(y, Const):
         return "folded"
     k = float(common.lit_clamp(src.dtype.type(w.value)))
-    return "power" if nm.is_small_integer(k) else "general"
+    if parts and nm.is_small_integer(k):
+        return "power"
+    # (Within every policy's clamp, so k is the power itself; not k = +-1, whose product, the
+    # base itself, is a float32: on the step of nv2a's truncation, never deciding it.)
+    if src.policy.has("lit_wide") and k == int(k) and 2 <= abs(k) <= 127:
+        return "wide"
+    return "general" if parts else None
 
 
 def _call(src: _Source, op: Op) -> None:
@@ -410,6 +449,9 @@ def _lit(src: _Source, op: Op) -> None:
     assert isinstance(w, Const)
     zero, one = src.zero, src.one
     ly, lz = (f"b{b}" for b in op.outs)
+    if kind == "wide":
+        _lit_wide(src, op, ly, lz, int(common.lit_clamp(src.dtype.type(w.value))))
+        return
     src.line(f"{ly} = {src.fn('lit_y')}({src.val(x)})")
     if kind == "folded":  # the power depends on the constants only: LIT at x = 1 has it
         assert isinstance(y, Const)
@@ -436,6 +478,40 @@ def _lit(src: _Source, op: Op) -> None:
         r = f"common.recip({names[result]})" if k < 0 else names[result]
         power_text = f"{src.fn('lit_round')}({r})"
     src.line(f"{lz} = {power_text} if {ly} > {zero} else {zero}")
+
+
+def _lit_wide(src: _Source, op: Op, ly: str, lz: str, k: int) -> None:
+    """A constant integer LIT power (`_lit_inline`'s "wide") under a policy whose own power
+    is vpasm's pow, rounded (spec) or truncated (nv2a), and which can tell where a float64
+    value close to the power decides that answer (its ``lit_wide``): |y|^k multiplied out in
+    float64 (4 to 12 multiplies, `int_power_steps`; each lane within 2^-46 of the exact power)
+    gives each vertex's answer in the loop of the instructions around it, and a block in which
+    some lane's product does not decide (about 1 lane in 2^16 where the answer is a normal
+    float32, and NaN bases) runs the policy's ``lit`` over all its vertices in a loop of its
+    own, as every block did before. Same bits as ``lit`` (tests/test_lit_wide.py). Measured
+    (issue 22, AMD EPYC, one thread, the lecture program, old and new side by side): spec at
+    power 32 41 -> 68 M vertices/s (0.53 -> 0.87 of its rate at power 5); nv2a, whose LIT was
+    vpasm's pow at every power, 17-21 -> 28 at power 5."""
+    x, y, w = op.args
+    base = f"{lz}_p0"
+    src.line(f"{base} = {src.fn('lit_wide_base')}({src.val(y)})")
+    steps, result = nm.int_power_steps(k)
+    names = [base]
+    for j, (a, b) in enumerate(steps, start=1):
+        names.append(f"{lz}_p{j}")
+        src.line(f"{names[j]} = {names[a]} * {names[b]}")
+    g = f"{lz}_g"
+    src.line(f"{g} = common.recip({names[result]})" if k < 0 else f"{g} = {names[result]}")
+    cand, decided, undecided = f"{lz}_c", f"{lz}_d", src.count(f"{lz}_n")
+    src.line(f"{ly}, {cand}, {decided} = {src.fn('lit_wide')}({src.val(x)}, {base}, {g})")
+    src.line(f"{undecided} += 0 if {decided} else 1")
+    item = src.items[-1]
+    item.writes = (ly, cand)
+    operands = tuple(src.val(a) for a in (x, y) if isinstance(a, Buf))
+    src.begin(operands, (cand,), item.mode, "tables", guard=undecided)
+    src.line(f"{lz}_y, {cand} = {src.fn('lit')}({src.val(x)}, {src.val(y)}, {src.val(w)})")
+    src.begin((cand,), (lz,))  # a copy: it joins the loop after it, in either mode
+    src.line(f"{lz} = {cand}")
 
 
 #: How each kind of plan step becomes kernel text; a plan with a step not here keeps the NumPy

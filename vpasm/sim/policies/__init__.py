@@ -37,14 +37,19 @@ REQUIRED = ("condition", "neg", "add", "sub", "mul", "min", "max", "slt", "sge",
 #: to right). The NV2A adds a dot product's terms in one step, so it states them.
 #: ``lit_y``/``lit_base``/``lit_general``/``lit_round`` let a kernel multiply out a constant
 #: integer LIT power inline (`fused`): a policy whose power is not ``int_power`` leaves them out.
-OPTIONAL = ("mad", "dp3", "dp4", "dph", "lit_y", "lit_base", "lit_general", "lit_round")
+#: ``lit_wide_base`` and ``lit_wide`` let it multiply out any other constant integer power
+#: where the product decides the answer of the policy's own power (`fused`): ``lit_wide_base(y)``
+#: is the float64 base, ``lit_wide(x, base, g)`` (g the product) destination.y and .z and
+#: whether g decided .z (spec's `lit_decided`, nv2a's `_lit_decided`).
+OPTIONAL = ("mad", "dp3", "dp4", "dph", "lit_y", "lit_base", "lit_general", "lit_round",
+            "lit_wide_base", "lit_wide")
 #: How many values each operation returns (all others one).
-OUTPUTS = {"exp": 3, "log": 3, "lit": 2}
+OUTPUTS = {"exp": 3, "log": 3, "lit": 2, "lit_wide": 3}
 #: How many operands each operation takes.
 ARITY = {"condition": 1, "neg": 1, "add": 2, "sub": 2, "mul": 2, "min": 2, "max": 2, "slt": 2,
          "sge": 2, "abs": 1, "rcp": 1, "rsq": 1, "rcc": 1, "exp": 1, "log": 1, "lit": 3,
          "arl": 1, "mad": 3, "dp3": 6, "dp4": 8, "dph": 7, "lit_y": 1, "lit_base": 1,
-         "lit_general": 2, "lit_round": 1}
+         "lit_general": 2, "lit_round": 1, "lit_wide_base": 1, "lit_wide": 3}
 
 
 @dataclass(frozen=True)

@@ -39,9 +39,12 @@ lanes per AVX2 register (vpsrlvd, vpcmpgtd), not 4 (vpsrlvq, vpcmpgtq and packs)
 is float64 (exact), its range checks on the float64's high word in int32 lanes. Measured
 (issue 22, AMD EPYC Zen 3, one thread, side by side with the int64 version): the lecture program
 without its LIT 63 -> 29 ns per vertex (spec: 11), with it 102 -> 66 (LIT's exp2/log2 are
-``fmath``'s, scalar). Tried and dropped, slower in the kernels though fewer instructions in an
-isolated loop: the alignment as a float32 multiply by 2^(155 - top) and a truncating conversion;
-a product without MUL's NaN and signed-zero selects for the adder's use.
+``fmath``'s, scalar). A LIT whose power is a constant integer (2 to 127 in magnitude) is
+multiplied out in a kernel where the product decides the truncated power (`lit_wide`; the pow
+runs only for a block that needs it): the lecture program 17-21 -> 28 M vertices/s on one
+thread (AMD EPYC), same bits. Tried and dropped, slower in the kernels though fewer
+instructions in an isolated loop: the alignment as a float32 multiply by 2^(155 - top) and a
+truncating conversion; a product without MUL's NaN and signed-zero selects for the adder's use.
 """
 
 from __future__ import annotations
@@ -572,6 +575,23 @@ def log(t: np.float32) -> tuple[np.float32, np.float32, np.float32, np.float32]:
 
 
 @jit
+def _lit_y_on(x: np.float32) -> tuple[np.float32, bool]:
+    """LIT's destination.y from N.L (its raw bits positive, else +0), and whether .z is
+    computed (N.L positive after DAZ)."""
+    _inline()
+    bx = _bits(x)
+    return (x if bx > 0 else np.float32(0.0)), _daz_bits(bx) > 0
+
+
+@jit
+def _lit_base(y: np.float32) -> np.float64:
+    """LIT's base from N.H: DAZ, a negative base is 0 (and -0 is 0); NaN kept."""
+    _inline()
+    base = np.float64(_float(_daz_bits(_bits(y))))
+    return 0.0 if base < 0.0 else math.fabs(base)
+
+
+@jit
 def lit(x: np.float32, y: np.float32, w: np.float32
         ) -> tuple[np.float32, np.float32, np.float32, np.float32]:
     """LIT from N.L = x, N.H = y and the power w: (1, N.L or 0, N.H^w or 0, 1).
@@ -585,13 +605,10 @@ def lit(x: np.float32, y: np.float32, w: np.float32
     +Inf, below 2^-126 +0. The machine's power is a ~12-bit approximation; here
     exp2(w * log2(N.H)) truncated, within nv2a_vsh_cpu's 1/256 of every record."""
     _inline()
-    bx = _bits(x)
-    ly = x if bx > 0 else np.float32(0.0)
-    on = _daz_bits(bx) > 0
+    ly, on = _lit_y_on(x)
     by = _daz_bits(_bits(y))
     bw = _daz_bits(_bits(w))
-    base = np.float64(_float(by))
-    base = 0.0 if base < 0.0 else math.fabs(base)  # a negative base is 0 (and -0 is 0)
+    base = _lit_base(y)
     wd = np.float64(_float(bw))
     wc = LIT_POWER_MIN if wd < LIT_POWER_MIN else (LIT_POWER_MAX if wd > LIT_POWER_MAX else wd)
     e = wc * fmath.log2_64(base)  # base 0: -Inf; base Inf: +Inf (wc is never 0 here)
@@ -603,6 +620,49 @@ def lit(x: np.float32, y: np.float32, w: np.float32
     pb = _ONE if (bw & _ABS) == 0 else pb
     lz = _float(pb) if on else np.float32(0.0)
     return np.float32(1.0), ly, lz, np.float32(1.0)
+
+
+#: `_lit_decided`'s distance from a float32 value, in float64 ulps of the product's binade
+#: (at least 2^-41 of it), inside which the product does not decide the truncation.
+_UNDECIDED_ULPS = 1 << 12
+_LOW29 = (1 << 29) - 1
+_F64_FRAC = (1 << 52) - 1
+_F64_INF_BITS = 2047 << 52
+
+
+@jit
+def _lit_decided(base: np.float64, g: np.float64) -> bool:
+    """Whether the float64 product g = base^k (k a constant integer, 2 <= |k| <= 127) decides
+    `lit`'s power, ``exp2_64(k log2_64(base))`` truncated to float32 (+Inf from 2^128, +0 below
+    2^-126): where the float32 it truncates to is that of every float64 within 2^-41 of g.
+
+    The truncation changes its answer at every float32 value (2^-126 and 2^128 among them:
+    the low 29 fraction bits of a float64 at 0), so g must be more than 2^12 float64 ulps
+    from one; the power, like spec's (`vpasm.sim.policies.spec.lit_decided`), is within
+    2^-45 of base^k and g within 127 * 2^-53, together under 1/8 of the distance asked. A
+    power of two (0, 1 and +Inf included) is exact both ways (log2_64 of it is exact, and
+    exp2_64 of an integer), and +0 or +Inf decides itself; NaN does not decide."""
+    _inline()
+    b = fmath.f64_bits(g)
+    h = b & _LOW29
+    far = (h >= _UNDECIDED_ULPS) & (h <= _LOW29 - _UNDECIDED_ULPS)
+    exact = (fmath.f64_bits(base) & _F64_FRAC) == 0
+    # (Not as ``b == 0 | ... | (b > 0) & (b < Inf) & ...``: LLVM made a usub.with.overflow of
+    # that range test, which its vectoriser does not take.)
+    return (b >= 0) & (b <= _F64_INF_BITS) & (far | exact | (b == 0) | (b == _F64_INF_BITS))
+
+
+@jit
+def lit_wide(x: np.float32, base: np.float64, g: np.float64
+             ) -> tuple[np.float32, np.float32, bool]:
+    """LIT's destination.y and .z for a constant integer power (2 <= |k| <= 127) from the
+    float64 product g = base^k (`_lit_base`), and whether g decided .z (`_lit_decided`; where
+    .z is not computed, it is decided whatever g). A fused kernel runs `lit` itself only for a
+    block where some lane's g does not decide (`vpasm.sim.backends.fused`)."""
+    _inline()
+    ly, on = _lit_y_on(x)
+    pb = _PINF if g >= _TWO128 else _finish(g)
+    return ly, (_float(pb) if on else np.float32(0.0)), (_lit_decided(base, g) if on else True)
 
 
 # --------------------------------------------------------------------------- the policy's table
@@ -636,4 +696,6 @@ OPS = {
     "exp": exp_xyz, "log": log_xyz, "lit": lit_yz, "arl": arl,
     # The machine's adder sums a dot product's terms, and MAD's product and addend, in one step.
     "mad": mad, "dp3": dp3, "dp4": dp4, "dph": dph,
+    # A constant integer LIT power multiplied out where that decides the power (`lit_wide`).
+    "lit_wide_base": _lit_base, "lit_wide": lit_wide,
 }

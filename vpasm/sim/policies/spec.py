@@ -36,6 +36,7 @@ from .common import (
     canon,
     f32_bits,
     f32_from_bits,
+    f64_bits,
     ftz32,
     jit,
     lit_base,
@@ -52,7 +53,7 @@ from .common import (
     rtl_slt,
     rz_finish,
 )
-from .constants import F0, F_INF, NAN32
+from .constants import F0, F64_2P128_BITS, F64_FLT_MIN_BITS, F64_INF_BITS, F_INF, NAN32
 
 
 @jit
@@ -166,6 +167,58 @@ def lit_general(y: np.float64, w: np.float32) -> np.float32:
     return round_nearest(fmath.pow_64_zero_rule(y, np.float64(lit_clamp(w))))
 
 
+#: Where a float64 guess g of a LIT power decides `lit_general`'s float32 answer (`lit_decided`):
+#: the float64 just below FLT_MIN where np.float32 turns from a denormal (flushed: +0) to FLT_MIN
+#: (2^-126 - 2^-150), the half-way pattern of the low 29 fraction bits (a float32 midpoint), and
+#: the distance from either, in float64 ulps of g's binade, inside which g does not decide (2^12:
+#: at least 2^-41 of g).
+_TO_FLT_MIN_BITS = (896 << 52) + (1 << 52) - (1 << 29)
+_LOW29 = (1 << 29) - 1
+_HALF29 = 1 << 28
+_UNDECIDED_ULPS = 1 << 12
+
+
+@jit
+def lit_decided(g: np.float64) -> bool:
+    """Whether ``round_nearest(g)`` is `lit_general`'s answer for every float64 within 2^-41
+    of g (g >= 0 or NaN): a fused kernel computes a constant integer LIT power above 16 as a
+    float64 product g (`lit_wide`; `fused`, `common.int_power_steps`: 4 to 12 multiplies,
+    within 128 * 2^-53 of |y|^k) and runs `lit` only for a block where this fails.
+
+    Why it is safe: `lit_general` is ``round_nearest(pow_64_zero_rule(y, k))``, and
+    pow_64_zero_rule is within about ``0.7 |t| + 0.52`` ulps of |y|^k, t = k log2 |y| (an
+    error in t of about one ulp of t, from log2_64's 0.51 ulp and the product's rounding,
+    scaled by ln 2, plus exp2_64's 0.52 ulp; `vpasm.sim.fmath`), under 2^-45 relative where
+    the answer is not +0 or +Inf for certain (|t| <= 150). The two values are within 2^-44
+    of each other, 1/8 of the 2^-41 asked here; and round_nearest (to the nearest float32,
+    denormals flushed) changes its answer only at the midpoints between normal float32 values
+    (the low 29 bits of a float64 at 2^28; FLT_MAX's midpoint with 2^128 decides +Inf) and at
+    2^-126 - 2^-150 (FLT_MIN above, +0 below). So a g far from those, or at or above 2^128
+    (+Inf, as a product that overflowed float64), is decided; NaN is not
+    (tests/test_lit_decided.py holds it to the measured errors)."""
+    always_inline()
+    b = f64_bits(g)
+    # Distances as two comparisons each: numba's abs() of an int64 kept a branch (an overflow
+    # test) that LLVM could not vectorise.
+    t = b - _TO_FLT_MIN_BITS
+    h = (b & _LOW29) - _HALF29
+    return (b >= 0) & (b <= F64_INF_BITS) & ((t > _UNDECIDED_ULPS) | (t < -_UNDECIDED_ULPS)) & (
+        (b < F64_FLT_MIN_BITS) | (b >= F64_2P128_BITS)
+        | (h > _UNDECIDED_ULPS) | (h < -_UNDECIDED_ULPS))
+
+
+@jit
+def lit_wide(x: np.float32, base: np.float64, g: np.float64
+             ) -> tuple[np.float32, np.float32, bool]:
+    """LIT's (destination.y, destination.z) for a constant integer power k above 16 from the
+    float64 product g = base^k, and whether g decided .z (`lit_decided`; where .z is 0 for
+    x, it is decided whatever g)."""
+    always_inline()
+    ly = lit_y_canon(x)
+    on = ly > F0
+    return ly, (round_nearest(g) if on else F0), (lit_decided(g) if on else True)
+
+
 #: The RTL's clamps, then destination.z = x > 0 ? |y|^w : 0 in float64, rounded to the nearest
 #: float32 (overflow +Inf, a denormal +0); a NaN x gives destination.z = 0.
 lit = lit_of(lit_y_canon, lit_base64, lit_general, round_nearest)
@@ -175,7 +228,7 @@ OPS = {
     "min": rtl_min, "max": rtl_max, "slt": rtl_slt, "sge": rtl_sge, "abs": rtl_abs,
     "rcp": rcp, "rsq": rsq, "rcc": rcc, "exp": exp, "log": log, "lit": lit, "arl": arl,
     "lit_y": lit_y_canon, "lit_base": lit_base64, "lit_general": lit_general,
-    "lit_round": round_nearest,
+    "lit_round": round_nearest, "lit_wide_base": lit_base64, "lit_wide": lit_wide,
 }
 
 

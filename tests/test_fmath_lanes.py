@@ -10,6 +10,7 @@ inputs per function (the tests use 2^17).
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -148,6 +149,7 @@ def test_a_marked_loop_is_vectorised() -> None:
 # LOG is not here: every policy's LOG calls libm's frexp, and its loop stays scalar (fused).
 _TABLE_PROGRAMS = {
     "EXP": "!!VP1.0\nEXP R0, v[OPOS].x;\nMUL o[HPOS], R0, v[NRML];\nEND",
+    "LOG": "!!VP1.0\nLOG R0, v[OPOS].x;\nMUL o[HPOS], R0, v[NRML];\nEND",
     # LIT's power a constant no small integer (vpasm's pow), its base per vertex
     "LIT": "!!VP1.0\nMOV R1, v[OPOS];\nMOV R1.w, c[0].x;\nLIT R0, R1;\n"
            "MUL o[HPOS], R0, v[NRML];\nEND",
@@ -162,7 +164,8 @@ def _attributes(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize(("program", "power"),
-                         [("EXP", 32.0), ("LIT", 32.0), ("LIT", -20.5), ("LIT", 128.0)])
+                         [("EXP", 32.0), ("LOG", 0.0), ("LIT", 32.0), ("LIT", -20.5),
+                          ("LIT", 128.0)])
 def test_kernels_with_table_steps_vectorise_and_keep_the_bits(
         program: str, power: float, capfd: pytest.CaptureFixture[str],
         monkeypatch: pytest.MonkeyPatch) -> None:
@@ -230,6 +233,66 @@ def test_a_lit_whose_power_varies_per_vertex_compiles_without_llvm_warnings(
     assert ran["always"][0].tobytes() == ran["never"][0].tobytes()
     assert simd.compiled(run).fused
     assert "not vectorized" not in capfd.readouterr().err
+
+
+def _log_oracle(policy: str, t: np.ndarray) -> list[np.ndarray]:
+    """LOG as the policies computed it with libm's frexp (before its split went to the bits):
+    (exponent, mantissa, log2 |t|), the special values of §2.14.1.10.16, and the policy's NaN
+    (spec and exact: +NaN everywhere; fast: |t| twice and its log2)."""
+    from vpasm.sim import fmath
+
+    a = np.abs(t)
+    if policy == "spec":
+        qz = fmath.ufunc("log2_64")(a.astype(np.float64)).astype(np.float32)
+    else:
+        qz = fmath.ufunc("log2_32" if policy == "fast" else "log2_64")(a)
+    out = [np.empty_like(a) for _ in range(3)]
+    for i, v in enumerate(a):
+        if v != v:
+            row = (v, v, qz[i]) if policy == "fast" else (np.nan,) * 3
+        elif v == 0 or v == np.inf:
+            row = (-np.inf, 1.0, -np.inf) if v == 0 else (np.inf, 1.0, np.inf)
+        else:
+            m, e = math.frexp(float(v))
+            row = (e - 1, 2.0 * m, qz[i])
+        for o, r in zip(out, row, strict=True):
+            o[i] = r
+    return out
+
+
+@pytest.mark.parametrize("policy", ["spec", "fast", "exact"])
+def test_log_splits_on_the_bits_as_frexp_did(policy: str) -> None:
+    """`common.log_parts` splits |t| on its bits (so that a loop of LOG vectorises): the
+    policy's LOG gives what it gave with libm's frexp, on every special value, float32 and
+    float64 denormals and random bit patterns."""
+    import numba
+
+    from vpasm.sim import policies
+
+    log = policies.get(policy).ops["log"]
+    dtype = policies.get(policy).dtype
+
+    @numba.njit(error_model="numpy")
+    def run(t: np.ndarray, o1: np.ndarray, o2: np.ndarray, o3: np.ndarray) -> None:
+        for i in range(t.shape[0]):
+            o1[i], o2[i], o3[i] = log(t[i])
+
+    rng = np.random.default_rng(7)
+    with np.errstate(all="ignore"):
+        if dtype == np.float64:
+            t = np.concatenate([_edges64(), _random64(rng, 1 << 14)])
+        else:
+            bits = rng.integers(-(1 << 31), 1 << 31, 1 << 14, dtype=np.int64).astype(np.int32)
+            t = np.concatenate([_edges64().astype(np.float32), bits.view(np.float32)])
+    out = [np.empty_like(t) for _ in range(3)]
+    with np.errstate(all="ignore"):
+        run(t, *out)
+        want = _log_oracle(policy, t)
+    for k in range(3):
+        same = out[k].view(np.uint8).reshape(t.size, -1) == want[k].view(np.uint8).reshape(
+            t.size, -1)
+        bad = np.nonzero(~same.all(axis=1))[0]
+        assert bad.size == 0, (policy, k, t[bad[:5]], out[k][bad[:5]], want[k][bad[:5]])
 
 
 if __name__ == "__main__":

@@ -310,7 +310,10 @@ def _log2_64(x: float) -> float:
     xb = _jit.f64_bits(x)
     ab = xb & 0x7FFFFFFFFFFFFFFF
     ok = (xb > 0) & (xb < 0x7FF0000000000000)
-    sub = ok & (xb < 0x0010000000000000)
+    # Subnormal, or +0 (whose lanes compute the log of 1 * 2^-2097, replaced at the end): one
+    # unsigned test. ``ok & (xb < 2^52)``, where LLVM knew x >= 0 (a caller's fabs), became
+    # a usub.with.overflow call the vectoriser does not take.
+    sub = (xb >> 52) == 0
     xs = float(xb) if sub else (x if ok else 1.0)
     bits = _jit.f64_bits(xs)
     # x = 2^e m with m in [o, 2o): subtracting o's bits puts e in the high bits and m's

@@ -232,9 +232,9 @@ class _Source:
           loop of its own ("apart": merged into nv2a's body loop it made that loop slower),
           its product's per-block count of undecided lanes an integer reduction; the
           policy's pow runs, in a loop told to vectorise, only for a block that needs it;
-        * LOG's loop stays scalar, apart: the policies' LOG splits |t| with libm's
-          ``math.frexp`` (`common.log_parts`; nv2a's own), a call and branches the vectoriser
-          cannot take ("Control flow cannot be substituted for a select");
+        * LOG vectorises as EXP does, told to: it splits |t| on the bits (`common.log_parts`,
+          nv2a's own; libm's ``math.frexp``, a call, had kept its loop scalar: "Control flow
+          cannot be substituted for a select"), and its log2 reads vpasm's tables;
         * the attribute loop and the output loop stay scalar ("cannot identify array
           bounds": AoS rows with a stride known only at run time); they move the bytes a
           copy moves, and ``fast`` runs at the copy's rate with them."""
@@ -374,13 +374,10 @@ def lower(plan: Plan, inputs: RunInputs) -> Lowered | None:
 
 def _kind(src: _Source, op: Op) -> str:
     """How LLVM takes a loop holding step ``op`` (`_Item.kind`, `_Source.text`): "scalar" for
-    LOG (every policy's LOG calls libm's frexp) and for a LIT whose power varies per vertex
-    under a `common.lit_of` policy (below), "apart" for a LIT multiplied out by `_lit_wide`,
-    "tables" for EXP and any other LIT whose power is not multiplied out (`_lit`: vpasm's
-    exp2/log2, `vpasm.sim.fmath`; fast's pow has no table but gains from lanes all the same),
-    else "vector"."""
-    if op.step is Step.LOG:
-        return "scalar"
+    a LIT whose power varies per vertex under a `common.lit_of` policy (below), "apart" for a
+    LIT multiplied out by `_lit_wide`, "tables" for EXP, LOG and any other LIT whose power is
+    not multiplied out (`_lit`: vpasm's exp2/log2, `vpasm.sim.fmath`; fast's pow has no table
+    but gains from lanes all the same), else "vector"."""
     if op.step is Step.LIT and _lit_inline(src, op) is None and all(
             src.policy.has(p) for p in LIT_PARTS):
         # A power that varies per vertex under a policy whose LIT picks per element between
@@ -393,7 +390,7 @@ def _kind(src: _Source, op: Op) -> str:
         # vertices/s; merged into the body loop before it, which LLVM then vectorised worse,
         # 14 (its pow in a "tables" loop: 21).
         return "apart"
-    if op.step is Step.EXP or (
+    if op.step in (Step.EXP, Step.LOG) or (
             op.step is Step.LIT and _lit_inline(src, op) not in ("folded", "power")):
         return "tables"
     return "vector"

@@ -246,19 +246,40 @@ def small_integer(w: Any) -> bool:
     return (abs(w) <= INT_POWER_MAX) & (w == math.floor(w))
 
 
+#: float64's fraction bits, and 1.0's exponent bits (a fraction made a number in [1, 2)).
+_F64_FRAC = (1 << 52) - 1
+_F64_ONE_BITS = 1023 << 52
+_F64_ABS = (1 << 63) - 1
+
+
 @jit
 def log_parts(a: Any, qz: Any) -> Any:
     """LOG's (Exponent, Mantissa in [1, 2), qz) of |t| = ``a`` (float32 or float64), with
-    §2.14.1.10.16's special values: LOG(0) = (-Inf, 1, -Inf), LOG(Inf) = (+Inf, 1, +Inf)."""
+    §2.14.1.10.16's special values: LOG(0) = (-Inf, 1, -Inf), LOG(Inf) = (+Inf, 1, +Inf); a
+    NaN gives (a, a, qz).
+
+    The split is made on the bits of float64(a) (``math.frexp``'s, as the exponent minus one
+    and the fraction doubled; a float64 denormal, exact's, first scaled by 2^64, exactly),
+    every special value a select on the bits (float tests of a against 0 and Inf LLVM may
+    make an llvm.is.fpclass call of, `vpasm.sim.fmath`): a loop of LOG vectorises (libm's
+    frexp, a call, kept it scalar)."""
     always_inline()
-    if a != a:
-        return a, a, qz
-    if a == 0:
-        return like(a, -np.inf), like(a, 1.0), like(a, -np.inf)
-    if a == np.inf:
-        return like(a, np.inf), like(a, 1.0), like(a, np.inf)
-    m, e = math.frexp(np.float64(a))
-    return like(a, e - 1), like(a, m * 2.0), qz
+    d = np.float64(a)
+    b = f64_bits(d) & _F64_ABS
+    field = b >> 52
+    sub = field == 0  # +0 and float64 denormals: scaled by 2^64 first (exact)
+    # 1.0 in place of an Inf or a NaN (the answer is a special one then): no lane computes on
+    # them, and the scaling overflows in none.
+    scaled = (d if sub else 1.0) * 18446744073709551616.0
+    bs = f64_bits(scaled if sub else (1.0 if field == 2047 else d))
+    e = (bs >> 52) - (1023 + 64 if sub else 1023)
+    m = f64_from_bits((bs & _F64_FRAC) | _F64_ONE_BITS)
+    inf = like(a, np.inf)
+    zero, top, nan = b == 0, b == F64_INF_BITS, b > F64_INF_BITS
+    x = -inf if zero else (inf if top else like(a, e))
+    z = -inf if zero else (inf if top else qz)
+    y = like(a, 1.0) if (zero | top) else like(a, m)
+    return (a if nan else x), (a if nan else y), (qz if nan else z)
 
 
 @jit

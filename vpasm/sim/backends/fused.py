@@ -378,20 +378,20 @@ def _kind(src: _Source, op: Op) -> str:
     LIT multiplied out by `_lit_wide`, "tables" for EXP, LOG and any other LIT whose power is
     not multiplied out (`_lit`: vpasm's exp2/log2, `vpasm.sim.fmath`; fast's pow has no table
     but gains from lanes all the same), else "vector"."""
-    if op.step is Step.LIT and _lit_inline(src, op) is None and all(
-            src.policy.has(p) for p in LIT_PARTS):
+    inline = _lit_inline(src, op) if op.step is Step.LIT else None
+    if op.step is Step.LIT and inline is None and all(src.policy.has(p) for p in LIT_PARTS):
         # A power that varies per vertex under a policy whose LIT picks per element between
         # the multiplied-out integer power and vpasm's pow (`common.lit_of`): LLVM cannot
         # always make selects of that (exact's failed), and a loop it was told to vectorise
         # and could not prints a warning on the user's terminal. Left to the cost model.
         return "scalar"
-    if op.step is Step.LIT and _lit_inline(src, op) == "wide":
+    if inline == "wide":
         # Measured (nv2a, the lecture program, one thread): in a loop of its own 27 M
         # vertices/s; merged into the body loop before it, which LLVM then vectorised worse,
         # 14 (its pow in a "tables" loop: 21).
         return "apart"
     if op.step in (Step.EXP, Step.LOG) or (
-            op.step is Step.LIT and _lit_inline(src, op) not in ("folded", "power")):
+            op.step is Step.LIT and inline not in ("folded", "power")):
         return "tables"
     return "vector"
 
@@ -464,17 +464,24 @@ def _lit(src: _Source, op: Op) -> None:
         src.line(f"{lz}_g = {src.fn('lit_general')}({base}, {src.val(w)})")
         src.line(f"{lz} = {lz}_g if {ly} > {zero} else {zero}")
         return
-    steps, result = nm.int_power_steps(int(k))
+    r = _power_lines(src, lz, base, int(k))
+    # k = 0: y^0 = 1 for every y, NaN included (§2.14.1.10.17)
+    power_text = one if r is None else f"{src.fn('lit_round')}({r})"
+    src.line(f"{lz} = {power_text} if {ly} > {zero} else {zero}")
+
+
+def _power_lines(src: _Source, lz: str, base: str, k: int) -> str | None:
+    """The lines of ``base``^k multiplied out (`int_power_steps`, the sequence of the policies'
+    ``int_power``; a division for k < 0) into locals named after ``lz``; the name of the
+    power, or None for k = 0."""
+    steps, result = nm.int_power_steps(k)
     names = [base]
     for j, (a, b) in enumerate(steps, start=1):
         names.append(f"{lz}_p{j}")
         src.line(f"{names[j]} = {names[a]} * {names[b]}")
     if result < 0:
-        power_text = one  # y^0 = 1 for every y, NaN included (§2.14.1.10.17)
-    else:
-        r = f"common.recip({names[result]})" if k < 0 else names[result]
-        power_text = f"{src.fn('lit_round')}({r})"
-    src.line(f"{lz} = {power_text} if {ly} > {zero} else {zero}")
+        return None
+    return f"common.recip({names[result]})" if k < 0 else names[result]
 
 
 def _lit_wide(src: _Source, op: Op, ly: str, lz: str, k: int) -> None:
@@ -492,13 +499,8 @@ def _lit_wide(src: _Source, op: Op, ly: str, lz: str, k: int) -> None:
     x, y, w = op.args
     base = f"{lz}_p0"
     src.line(f"{base} = {src.fn('lit_wide_base')}({src.val(y)})")
-    steps, result = nm.int_power_steps(k)
-    names = [base]
-    for j, (a, b) in enumerate(steps, start=1):
-        names.append(f"{lz}_p{j}")
-        src.line(f"{names[j]} = {names[a]} * {names[b]}")
     g = f"{lz}_g"
-    src.line(f"{g} = common.recip({names[result]})" if k < 0 else f"{g} = {names[result]}")
+    src.line(f"{g} = {_power_lines(src, lz, base, k)}")
     cand, decided, undecided = f"{lz}_c", f"{lz}_d", src.count(f"{lz}_n")
     src.line(f"{ly}, {cand}, {decided} = {src.fn('lit_wide')}({src.val(x)}, {base}, {g})")
     src.line(f"{undecided} += 0 if {decided} else 1")

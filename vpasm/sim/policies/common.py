@@ -27,6 +27,7 @@ from .constants import (
     ARL_MIN,
     F64_2P128_BITS,
     F64_FLT_MIN_BITS,
+    F64_FRAC,
     F64_INF_BITS,
     FLT_MAX_BITS,
     INT_POWER_BITS,
@@ -246,10 +247,7 @@ def small_integer(w: Any) -> bool:
     return (abs(w) <= INT_POWER_MAX) & (w == math.floor(w))
 
 
-#: float64's fraction bits, and 1.0's exponent bits (a fraction made a number in [1, 2)).
-_F64_FRAC = (1 << 52) - 1
-_F64_ONE_BITS = 1023 << 52
-_F64_ABS = (1 << 63) - 1
+_F64_ONE_BITS = 1023 << 52  # 1.0's exponent bits: a fraction made a number in [1, 2)
 
 
 @jit
@@ -265,7 +263,7 @@ def log_parts(a: Any, qz: Any) -> Any:
     frexp, a call, kept it scalar)."""
     always_inline()
     d = np.float64(a)
-    b = f64_bits(d) & _F64_ABS
+    b = f64_bits(d) & ABS64
     field = b >> 52
     sub = field == 0  # +0 and float64 denormals: scaled by 2^64 first (exact)
     # 1.0 in place of an Inf or a NaN (the answer is a special one then): no lane computes on
@@ -273,7 +271,7 @@ def log_parts(a: Any, qz: Any) -> Any:
     scaled = (d if sub else 1.0) * 18446744073709551616.0
     bs = f64_bits(scaled if sub else (1.0 if field == 2047 else d))
     e = (bs >> 52) - (1023 + 64 if sub else 1023)
-    m = f64_from_bits((bs & _F64_FRAC) | _F64_ONE_BITS)
+    m = f64_from_bits((bs & F64_FRAC) | _F64_ONE_BITS)
     inf = like(a, np.inf)
     zero, top, nan = b == 0, b == F64_INF_BITS, b > F64_INF_BITS
     x = -inf if zero else (inf if top else like(a, e))

@@ -31,6 +31,12 @@ ABS64 = np.int64(0x7FFFFFFFFFFFFFFF)
 F64_FLT_MIN_BITS = np.int64(897 << 52)  # 2^-126 as float64 bits
 F64_2P128_BITS = np.int64(1151 << 52)  # 2^128
 F64_INF_BITS = np.int64(2047 << 52)
+F64_FRAC = np.int64((1 << 52) - 1)  # float64's fraction bits
+LOW29 = np.int64((1 << 29) - 1)  # the fraction bits a float32 does not keep
+#: How far, in float64 ulps of its binade (at least 2^-41 of it), a float64 product of a LIT
+#: power must lie from the step where the policy's float32 answer changes to decide it
+#: (`vpasm.sim.policies.spec.lit_decided`, nv2a's `_lit_decided`).
+LIT_WIDE_ULPS = 1 << 12
 EXACT_FRAC_MAX = np.float64(np.nextafter(1.0, 0.0))
 
 

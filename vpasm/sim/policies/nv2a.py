@@ -60,6 +60,7 @@ from numba.extending import intrinsic
 from .. import fmath
 from .common import always_inline as _inline
 from .common import jit
+from .constants import F64_FRAC, F64_INF_BITS, LIT_WIDE_ULPS, LOW29
 
 # --------------------------------------------------------------------------- bits
 
@@ -622,14 +623,6 @@ def lit(x: np.float32, y: np.float32, w: np.float32
     return np.float32(1.0), ly, lz, np.float32(1.0)
 
 
-#: `_lit_decided`'s distance from a float32 value, in float64 ulps of the product's binade
-#: (at least 2^-41 of it), inside which the product does not decide the truncation.
-_UNDECIDED_ULPS = 1 << 12
-_LOW29 = (1 << 29) - 1
-_F64_FRAC = (1 << 52) - 1
-_F64_INF_BITS = 2047 << 52
-
-
 @jit
 def _lit_decided(base: np.float64, g: np.float64) -> bool:
     """Whether the float64 product g = base^k (k a constant integer, 2 <= |k| <= 127) decides
@@ -644,12 +637,12 @@ def _lit_decided(base: np.float64, g: np.float64) -> bool:
     exp2_64 of an integer), and +0 or +Inf decides itself; NaN does not decide."""
     _inline()
     b = fmath.f64_bits(g)
-    h = b & _LOW29
-    far = (h >= _UNDECIDED_ULPS) & (h <= _LOW29 - _UNDECIDED_ULPS)
-    exact = (fmath.f64_bits(base) & _F64_FRAC) == 0
+    h = b & LOW29
+    far = (h >= LIT_WIDE_ULPS) & (h <= LOW29 - LIT_WIDE_ULPS)  # from every float32 value
+    exact = (fmath.f64_bits(base) & F64_FRAC) == 0
     # (Not as ``b == 0 | ... | (b > 0) & (b < Inf) & ...``: LLVM made a usub.with.overflow of
     # that range test, which its vectoriser does not take.)
-    return (b >= 0) & (b <= _F64_INF_BITS) & (far | exact | (b == 0) | (b == _F64_INF_BITS))
+    return (b >= 0) & (b <= F64_INF_BITS) & (far | exact | (b == 0) | (b == F64_INF_BITS))
 
 
 @jit

@@ -53,7 +53,16 @@ from .common import (
     rtl_slt,
     rz_finish,
 )
-from .constants import F0, F64_2P128_BITS, F64_FLT_MIN_BITS, F64_INF_BITS, F_INF, NAN32
+from .constants import (
+    F0,
+    F64_2P128_BITS,
+    F64_FLT_MIN_BITS,
+    F64_INF_BITS,
+    F_INF,
+    LIT_WIDE_ULPS,
+    LOW29,
+    NAN32,
+)
 
 
 @jit
@@ -167,15 +176,12 @@ def lit_general(y: np.float64, w: np.float32) -> np.float32:
     return round_nearest(fmath.pow_64_zero_rule(y, np.float64(lit_clamp(w))))
 
 
-#: Where a float64 guess g of a LIT power decides `lit_general`'s float32 answer (`lit_decided`):
-#: the float64 just below FLT_MIN where np.float32 turns from a denormal (flushed: +0) to FLT_MIN
-#: (2^-126 - 2^-150), the half-way pattern of the low 29 fraction bits (a float32 midpoint), and
-#: the distance from either, in float64 ulps of g's binade, inside which g does not decide (2^12:
-#: at least 2^-41 of g).
+#: Where a float64 guess g of a LIT power decides `lit_general`'s float32 answer (`lit_decided`,
+#: within LIT_WIDE_ULPS of neither): the float64 just below FLT_MIN where np.float32 turns from a
+#: denormal (flushed: +0) to FLT_MIN (2^-126 - 2^-150), and the half-way pattern of the low 29
+#: fraction bits (a float32 midpoint).
 _TO_FLT_MIN_BITS = (896 << 52) + (1 << 52) - (1 << 29)
-_LOW29 = (1 << 29) - 1
 _HALF29 = 1 << 28
-_UNDECIDED_ULPS = 1 << 12
 
 
 @jit
@@ -201,10 +207,10 @@ def lit_decided(g: np.float64) -> bool:
     # Distances as two comparisons each: numba's abs() of an int64 kept a branch (an overflow
     # test) that LLVM could not vectorise.
     t = b - _TO_FLT_MIN_BITS
-    h = (b & _LOW29) - _HALF29
-    return (b >= 0) & (b <= F64_INF_BITS) & ((t > _UNDECIDED_ULPS) | (t < -_UNDECIDED_ULPS)) & (
+    h = (b & LOW29) - _HALF29
+    return (b >= 0) & (b <= F64_INF_BITS) & ((t > LIT_WIDE_ULPS) | (t < -LIT_WIDE_ULPS)) & (
         (b < F64_FLT_MIN_BITS) | (b >= F64_2P128_BITS)
-        | (h > _UNDECIDED_ULPS) | (h < -_UNDECIDED_ULPS))
+        | (h > LIT_WIDE_ULPS) | (h < -LIT_WIDE_ULPS))
 
 
 @jit

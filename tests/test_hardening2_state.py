@@ -55,7 +55,8 @@ def test_hardening2_item13_trace_state_program(capsys: pytest.CaptureFixture[str
                                                                      rel_tol=1e-6)
     result = vpasm_in_terminal("trace", STATE, "--const", "c[32]=3,0,4,9")
     assert_drawn_cleanly(result)
-    assert "a state program" in result.text
+    # (The title holds the program's path: in a deeply placed checkout rich wraps it.)
+    assert "a state program" in " ".join(result.text.split())
 
 
 @pytest.mark.parametrize("argv, message", [
